@@ -1,0 +1,45 @@
+# r3book: `make book` builds the HTML book, `make test` runs all tests.
+# Both set up the virtual environment .venv/ from environment.txt first.
+PYTHON ?= python3
+VENV := .venv
+BIN := $(VENV)/bin
+STAMP := $(VENV)/.installed
+CHAPTERS := $(sort $(wildcard book/*.md))
+NOTEBOOKS := $(filter-out book/intro.ipynb,$(CHAPTERS:.md=.ipynb))
+
+.PHONY: venv book test unit nbval notebooks benchmark clean
+
+venv: $(STAMP)
+
+$(STAMP): environment.txt pyproject.toml
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade pip
+	$(BIN)/python -m pip install --quiet -r environment.txt
+	$(BIN)/python -m pip install --quiet --no-deps -e .
+	touch $(STAMP)
+
+# Execute every chapter (never from a cache) and build _build/html; fail on any error or warning.
+book: venv
+	$(BIN)/jupyter-book build . -W -n --keep-going
+
+# Unit tests of r3lib and nbval on every chapter notebook.
+test: venv
+	$(BIN)/python -m pytest tests book --nbval --nbval-current-env --nbval-sanitize-with tests/nbval_sanitize.cfg -v
+
+unit: venv
+	$(BIN)/python -m pytest tests
+
+# Re-execute the chapters and store their outputs in the paired .ipynb files.
+notebooks: venv
+	@for md in $(CHAPTERS); do \
+	  nb=$${md%.md}.ipynb; \
+	  [ "$$md" = book/intro.md ] && continue; \
+	  echo "executing $$md"; \
+	  $(BIN)/jupytext --to ipynb --execute --output $$nb $$md || exit 1; \
+	done
+
+benchmark: venv
+	@for b in benchmarks/*.py; do $(BIN)/python $$b || exit 1; done
+
+clean:
+	rm -rf _build

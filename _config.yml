@@ -1,0 +1,21 @@
+title: "r3book: optimal control of the Manutec r3"
+author: the r3book authors
+copyright: "2026"
+only_build_toc_files: true
+exclude_patterns: ["**.ipynb", ".venv", "_build", "README.md", "reference", "tests", "benchmarks", "**/.ipynb_checkpoints"]
+execute:
+  execute_notebooks: force
+  timeout: 1200
+  allow_errors: false
+  stderr_output: show
+parse:
+  myst_enable_extensions: [dollarmath, amsmath, colon_fence, deflist]
+sphinx:
+  config:
+    html_show_copyright: false
+    suppress_warnings: ["mystnb.unknown_mime_type"]
+html:
+  use_repository_button: false
+launch_buttons:
+  notebook_interface: classic
+  binderhub_url: ""

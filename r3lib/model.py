@@ -1,0 +1,381 @@
+"""The DFVLR model 2 of the Manutec r3 (paper eqs. 1-4, 12-14).
+
+The equations of motion M(q) qdd = D u + chi_d(q, qd) + chi_g(q) (eq. 1) are
+derived here with sympy from the body data of :mod:`r3lib.robot` by
+Lagrange's method: the kinetic energy T = 1/2 qd^T M(q) qd gives M, the
+Christoffel symbols of eq. 4 give chi_d (eq. 3) and the potential energy V gives
+chi_g = -dV/dq.  The symbolic result is turned once into CasADi functions that
+serve the numerics (and CasADi's automatic differentiation) everywhere else.
+"""
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+import sympy as sp
+from sympy.simplify.fu import TR8
+
+from . import robot as rb
+
+# --------------------------------------------------------------------------
+# Symbolic derivation (sympy)
+# --------------------------------------------------------------------------
+
+
+def _rot_x(a: sp.Expr) -> sp.Matrix:
+    c, s = sp.cos(a), sp.sin(a)
+    return sp.Matrix([[1, 0, 0], [0, c, -s], [0, s, c]])
+
+
+def _rot_z(a: sp.Expr) -> sp.Matrix:
+    c, s = sp.cos(a), sp.sin(a)
+    return sp.Matrix([[c, -s, 0], [s, c, 0], [0, 0, 1]])
+
+
+def _vee(skew: sp.Matrix) -> sp.Matrix:
+    return sp.Matrix([skew[2, 1], skew[0, 2], skew[1, 0]])
+
+
+def trig_normal(expr: sp.Expr) -> sp.Expr:
+    """Products of sines and cosines rewritten as sums (sympy's TR8), expanded.
+
+    Entries of M, chi_d and chi_g become linear combinations of cos and sin of
+    sums of angles; this is much faster than ``sympy.simplify`` and canonical.
+    """
+    return sp.expand(TR8(sp.expand(expr)))
+
+
+def _nsimplify(values) -> sp.Matrix:
+    return sp.Matrix([sp.nsimplify(v, rational=True) for v in values])
+
+
+@dataclass(frozen=True)
+class Symbols:
+    """The sympy symbols of the model: angles q, velocities qd, controls u, load mass."""
+
+    q: sp.Matrix
+    qd: sp.Matrix
+    u: sp.Matrix
+    load: sp.Symbol
+
+
+@functools.lru_cache(maxsize=None)
+def symbols() -> Symbols:
+    q = sp.Matrix(sp.symbols("q1:4", real=True))
+    qd = sp.Matrix(sp.symbols("qd1:4", real=True))
+    u = sp.Matrix(sp.symbols("u1:4", real=True))
+    return Symbols(q, qd, u, sp.Symbol("m_L", nonnegative=True))
+
+
+@dataclass(frozen=True)
+class Kinematics:
+    """Rotation matrices R_i (frame i in base coordinates) and points in base coordinates."""
+
+    rotations: tuple[sp.Matrix, sp.Matrix, sp.Matrix]
+    joint3: sp.Matrix
+    com2: sp.Matrix
+    com3: sp.Matrix
+    tip: sp.Matrix
+
+
+@functools.lru_cache(maxsize=None)
+def kinematics() -> Kinematics:
+    """Forward kinematics of Fig. 1: frames, centres of mass and the load point."""
+    s = symbols()
+    r1 = _rot_z(s.q[0])
+    r2 = r1 * _rot_x(s.q[1])
+    r3 = r2 * _rot_x(s.q[2])
+    joint3 = r2 * sp.Matrix([0, 0, sp.nsimplify(rb.L2)])
+    com2 = r2 * _nsimplify(rb.ARM2.com)
+    com3 = joint3 + r3 * _nsimplify(rb.ARM3.com)
+    tip = joint3 + r3 * sp.Matrix([0, 0, sp.nsimplify(rb.LOAD_OFFSET)])
+    return Kinematics((r1, r2, r3), joint3, com2, com3, tip)
+
+
+def _time_derivative(expr: sp.Matrix) -> sp.Matrix:
+    """d/dt of an expression in q along qd (chain rule)."""
+    s = symbols()
+    return expr.jacobian(s.q) * s.qd
+
+
+def _body_angular_velocity(rot: sp.Matrix) -> sp.Matrix:
+    """Angular velocity in body coordinates, omega_b = vee(R^T dR/dt)."""
+    rdot = sp.Matrix(3, 3, lambda i, j: (sp.Matrix([rot[i, j]]).jacobian(symbols().q) * symbols().qd)[0])
+    return _vee(rot.T * rdot).applyfunc(trig_normal)
+
+
+@functools.lru_cache(maxsize=None)
+def kinetic_energy() -> sp.Expr:
+    """T(q, qd): arms 1-3, load point mass and the rotor spin terms (body-data.md)."""
+    s = symbols()
+    kin = kinematics()
+    half = sp.Rational(1, 2)
+    qd1, qd2, qd3 = s.qd
+    t = half * sp.nsimplify(rb.ARM1_INERTIA_Z) * qd1**2
+    for body, rot, com in ((rb.ARM2, kin.rotations[1], kin.com2), (rb.ARM3, kin.rotations[2], kin.com3)):
+        omega = _body_angular_velocity(rot)
+        inertia = sp.Matrix(body.inertia).applyfunc(lambda v: sp.nsimplify(v, rational=True))
+        v = _time_derivative(com)
+        t += half * sp.nsimplify(body.mass) * (v.T * v)[0] + half * (omega.T * inertia * omega)[0]
+    v_tip = _time_derivative(kin.tip)
+    t += half * s.load * (v_tip.T * v_tip)[0]
+    jm = sp.nsimplify(rb.ROTOR_INERTIA)
+    r = [sp.nsimplify(g) for g in rb.GEAR_RATIO]
+    t += half * jm * sum((ri * qdi) ** 2 for ri, qdi in zip(r, s.qd))
+    t += jm * r[2] * qd3 * qd2  # rotor 3 spins in arm 2, whose rate about x2 is qd2
+    return sp.expand(t)
+
+
+@functools.lru_cache(maxsize=None)
+def potential_energy() -> sp.Expr:
+    """V(q) = g * sum of mass times height of the centres of mass (gravity along -z0)."""
+    s = symbols()
+    kin = kinematics()
+    g = sp.nsimplify(rb.GRAVITY)
+    v = g * (sp.nsimplify(rb.ARM2.mass) * kin.com2[2] + sp.nsimplify(rb.ARM3.mass) * kin.com3[2] + s.load * kin.tip[2])
+    return trig_normal(v)
+
+
+@functools.lru_cache(maxsize=None)
+def mass_matrix_symbolic() -> sp.Matrix:
+    """M(q) = d^2 T / d qd^2 (eq. 1)."""
+    return sp.hessian(kinetic_energy(), symbols().qd).applyfunc(trig_normal)
+
+
+@functools.lru_cache(maxsize=None)
+def christoffel_symbolic() -> tuple:
+    """Gamma[i][j][k] of eq. 4: -1/2 (dM_ij/dq_k + dM_ik/dq_j - dM_jk/dq_i)."""
+    s = symbols()
+    m = mass_matrix_symbolic()
+    q = s.q
+    return tuple(
+        tuple(
+            tuple(
+                sp.expand(-sp.Rational(1, 2) * (sp.diff(m[i, j], q[k]) + sp.diff(m[i, k], q[j]) - sp.diff(m[j, k], q[i])))
+                for k in range(3)
+            )
+            for j in range(3)
+        )
+        for i in range(3)
+    )
+
+
+@functools.lru_cache(maxsize=None)
+def coriolis_symbolic() -> sp.Matrix:
+    """chi_d(q, qd) of eq. 3: sum_jk Gamma_ijk qd_k qd_j."""
+    s = symbols()
+    gam = christoffel_symbolic()
+    return sp.Matrix(
+        [sp.expand(sum(gam[i][j][k] * s.qd[k] * s.qd[j] for j in range(3) for k in range(3))) for i in range(3)]
+    )
+
+
+@functools.lru_cache(maxsize=None)
+def gravity_symbolic() -> sp.Matrix:
+    """chi_g(q) = -dV/dq."""
+    s = symbols()
+    v = potential_energy()
+    return sp.Matrix([sp.expand(-sp.diff(v, qi)) for qi in s.q])
+
+
+def drive_matrix() -> np.ndarray:
+    """D = diag(d1, d2, d3) of eq. 1 [Nm/V]."""
+    return np.diag(rb.DRIVE_SCALING)
+
+
+# --------------------------------------------------------------------------
+# Numeric functions (CasADi)
+# --------------------------------------------------------------------------
+
+_CASADI_MODULES = [{"sin": ca.sin, "cos": ca.cos, "ImmutableDenseMatrix": ca.blockcat}, "math"]
+
+
+def _to_casadi(expr: sp.Matrix, args: list, arg_syms: list) -> ca.SX:
+    fun = sp.lambdify(arg_syms, expr.tolist(), modules=_CASADI_MODULES, cse=True)
+    rows = fun(*args)
+    return ca.vertcat(*[ca.horzcat(*row) for row in rows])
+
+
+@dataclass(frozen=True)
+class ModelFunctions:
+    """CasADi functions of the model, with the load mass as a parameter.
+
+    ``mass_matrix(q, mL)``, ``coriolis(q, qd, mL)``, ``gravity(q, mL)``,
+    ``qdd(q, qd, u, mL)``, ``tip(q)`` (load point in base coordinates).
+    """
+
+    mass_matrix: ca.Function
+    coriolis: ca.Function
+    gravity: ca.Function
+    qdd: ca.Function
+    tip: ca.Function
+    joint3: ca.Function
+
+
+@functools.lru_cache(maxsize=None)
+def casadi_functions() -> ModelFunctions:
+    """Turn the sympy derivation into CasADi SX functions (done once per process)."""
+    s = symbols()
+    kin = kinematics()
+    q = ca.SX.sym("q", 3)
+    qd = ca.SX.sym("qd", 3)
+    u = ca.SX.sym("u", 3)
+    ml = ca.SX.sym("mL")
+    qs = [q[i] for i in range(3)]
+    qds = [qd[i] for i in range(3)]
+    m = _to_casadi(mass_matrix_symbolic(), qs + [ml], list(s.q) + [s.load])
+    chi_d = _to_casadi(coriolis_symbolic(), qs + qds + [ml], list(s.q) + list(s.qd) + [s.load])
+    chi_g = _to_casadi(gravity_symbolic(), qs + [ml], list(s.q) + [s.load])
+    tip = _to_casadi(kin.tip, qs, list(s.q))
+    joint3 = _to_casadi(kin.joint3, qs, list(s.q))
+    rhs = ca.mtimes(ca.DM(drive_matrix()), u) + chi_d + chi_g
+    qdd = ca.solve(m, rhs)
+    return ModelFunctions(
+        mass_matrix=ca.Function("M", [q, ml], [m], ["q", "mL"], ["M"]),
+        coriolis=ca.Function("chi_d", [q, qd, ml], [chi_d], ["q", "qd", "mL"], ["chi_d"]),
+        gravity=ca.Function("chi_g", [q, ml], [chi_g], ["q", "mL"], ["chi_g"]),
+        qdd=ca.Function("qdd", [q, qd, u, ml], [qdd], ["q", "qd", "u", "mL"], ["qdd"]),
+        tip=ca.Function("tip", [q], [tip], ["q"], ["tip"]),
+        joint3=ca.Function("joint3", [q], [joint3], ["q"], ["joint3"]),
+    )
+
+
+def _vector3(name: str, value) -> np.ndarray:
+    arr = np.asarray(value, dtype=float)
+    if arr.shape != (3,):
+        raise ValueError(f"{name} must be an array of 3 numbers (one per joint), got shape {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name} must be finite, got {arr}")
+    return arr
+
+
+class Robot:
+    """The Manutec r3 (first three joints) carrying a point load of ``load`` kg.
+
+    ``Robot(load=0.0)`` is the paper's case.  Numeric methods take and return
+    numpy arrays; :meth:`ode` gives the CasADi right-hand side of the first
+    order system (eqs. 12-14).
+    """
+
+    def __init__(self, load: float = 0.0) -> None:
+        self.load = rb.check_load(load)
+        self._f = casadi_functions()
+
+    def __repr__(self) -> str:
+        return f"Robot(load={self.load:g})"
+
+    # numeric evaluation ---------------------------------------------------
+    def mass_matrix(self, q) -> np.ndarray:
+        """M(q), the symmetric positive definite 3x3 matrix of eq. 1 [kg m^2]."""
+        return np.array(self._f.mass_matrix(_vector3("q", q), self.load))
+
+    def coriolis(self, q, qd) -> np.ndarray:
+        """chi_d(q, qd) of eq. 3 [Nm]."""
+        return np.array(self._f.coriolis(_vector3("q", q), _vector3("qd", qd), self.load)).ravel()
+
+    def gravity(self, q) -> np.ndarray:
+        """chi_g(q) [Nm]."""
+        return np.array(self._f.gravity(_vector3("q", q), self.load)).ravel()
+
+    def qdd(self, q, qd, u) -> np.ndarray:
+        """Angular accelerations M^-1 (D u + chi_d + chi_g) [rad/s^2]; u in volts."""
+        return np.array(self._f.qdd(_vector3("q", q), _vector3("qd", qd), _vector3("u", u), self.load)).ravel()
+
+    def kinetic_energy(self, q, qd) -> float:
+        qd = _vector3("qd", qd)
+        return float(0.5 * qd @ self.mass_matrix(q) @ qd)
+
+    def potential_energy(self, q) -> float:
+        """V(q) up to a constant (zero at the height of joint 2)."""
+        return float(_potential_function()(_vector3("q", q), self.load))
+
+    def tip_position(self, q) -> np.ndarray:
+        """Position of the load point (tool tip) in base coordinates [m]."""
+        return np.array(self._f.tip(_vector3("q", q))).ravel()
+
+    def elbow_position(self, q) -> np.ndarray:
+        """Position of joint 3 in base coordinates [m]."""
+        return np.array(self._f.joint3(_vector3("q", q))).ravel()
+
+    # symbolic (CasADi) forms ------------------------------------------------
+    def qdd_expr(self, q, qd, u):
+        """qdd as a CasADi expression of CasADi q, qd, u (for use inside NLPs and ODEs)."""
+        return self._f.qdd(q, qd, u, self.load)
+
+    def ode(self, objective: str = "time") -> ca.Function:
+        """Right-hand side f(x, u) of eqs. 13-14, x = (q, qd, x7).
+
+        x7' = 0 for J1 ('time'), sum u_i^2 for J2 ('energy'),
+        sum (qd_i u_i)^2 for J3 ('power').
+        """
+        return _ode_function(self.load, objective)
+
+
+def integrand(objective: str, qd, u):
+    """The running cost x7' of eq. 14 for an objective name (CasADi or numpy)."""
+    if objective == "time":
+        return 0 * u[0]
+    if objective == "energy":
+        return u[0] ** 2 + u[1] ** 2 + u[2] ** 2
+    if objective == "power":
+        return (qd[0] * u[0]) ** 2 + (qd[1] * u[1]) ** 2 + (qd[2] * u[2]) ** 2
+    raise ValueError(f"unknown objective {objective!r}: expected 'time' (J1), 'energy' (J2) or 'power' (J3)")
+
+
+@functools.lru_cache(maxsize=None)
+def _ode_function(load: float, objective: str) -> ca.Function:
+    f = casadi_functions()
+    x = ca.SX.sym("x", 7)
+    u = ca.SX.sym("u", 3)
+    q, qd = x[0:3], x[3:6]
+    rhs = ca.vertcat(qd, f.qdd(q, qd, u, load), integrand(objective, qd, u))
+    return ca.Function(f"r3_ode_{objective}", [x, u], [rhs], ["x", "u"], ["xdot"])
+
+
+@functools.lru_cache(maxsize=None)
+def _potential_function() -> ca.Function:
+    s = symbols()
+    q = ca.SX.sym("q", 3)
+    ml = ca.SX.sym("mL")
+    v = _to_casadi(sp.Matrix([potential_energy()]), [q[i] for i in range(3)] + [ml], list(s.q) + [s.load])
+    return ca.Function("V", [q, ml], [v])
+
+
+@dataclass(frozen=True)
+class Eq2Fit:
+    """Least-squares fit of M11 to the paper's eq. 2.
+
+    ``coefficients`` are the minimum-norm c1..c6 (not unique, since
+    sin^2 + cos^2 = 1 twice); ``combinations`` are the four that are
+    determined; ``residual`` is the largest fit error at the sample points.
+    """
+
+    coefficients: np.ndarray
+    combinations: dict[str, float]
+    residual: float
+
+
+def eq2_basis(q) -> np.ndarray:
+    """The six functions of eq. 2 at the rows of q (angles q2, q3 used)."""
+    q = np.atleast_2d(q)
+    s23, s2 = np.sin(q[:, 1] + q[:, 2]), np.sin(q[:, 1])
+    c23, c2 = np.cos(q[:, 1] + q[:, 2]), np.cos(q[:, 1])
+    return np.column_stack([s23**2, s23 * s2, s2**2, c23**2, c2**2, np.ones(len(q))])
+
+
+def fit_eq2_coefficients(robot: Robot, q_samples) -> Eq2Fit:
+    """Fit M11(q) = c1 sin^2(q2+q3) + c2 sin(q2+q3) sin q2 + c3 sin^2 q2
+    + c4 cos^2(q2+q3) + c5 cos^2 q2 + c6 (eq. 2) at sample poses."""
+    q_samples = np.atleast_2d(q_samples)
+    basis = eq2_basis(q_samples)
+    m11 = np.array([robot.mass_matrix(q)[0, 0] for q in q_samples])
+    c, *_ = np.linalg.lstsq(basis, m11, rcond=None)
+    combos = {
+        "c1 - c4": c[0] - c[3],
+        "c2": c[1],
+        "c3 - c5": c[2] - c[4],
+        "c4 + c5 + c6": c[3] + c[4] + c[5],
+    }
+    return Eq2Fit(c, combos, float(np.abs(basis @ c - m11).max()))

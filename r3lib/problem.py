@@ -1,0 +1,144 @@
+"""A point-to-point maneuver of the Manutec r3 (paper eqs. 5-11 and 14).
+
+A :class:`Problem` holds the boundary values (eq. 5, with qd(0) = qd(tf) = 0),
+the load, the bounds (eqs. 9-11, each family switchable off) and the
+objective: J1 'time' (eq. 6, free tf), J2 'energy' (eq. 7) or J3 'power'
+(eq. 8), both with a prescribed tf.  The integral objectives become the
+Mayer term x7(tf) of eq. 14.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from . import robot as rb
+from .model import Robot
+
+OBJECTIVES = {
+    "time": "J1 = tf (eq. 6), free final time",
+    "energy": "J2 = integral of sum u_i^2 (eq. 7), fixed final time",
+    "power": "J3 = integral of sum (qd_i u_i)^2 (eq. 8), fixed final time",
+}
+
+PAPER_Q0 = (0.0, -1.5, 0.0)
+"""Initial angles of the paper's quarter rotation, eq. 27 [rad]."""
+
+PAPER_QF = (1.0, -1.95, 1.0)
+"""Final angles of the paper's quarter rotation, eq. 27 [rad]."""
+
+
+def _as_vector(name: str, value) -> tuple[float, float, float]:
+    arr = np.asarray(value, dtype=float)
+    if arr.shape != (3,) or not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name} must be 3 finite numbers (one per joint), got {value!r}")
+    return tuple(float(v) for v in arr)
+
+
+@dataclass(frozen=True)
+class Problem:
+    """An optimal point-to-point motion with stationary end points.
+
+    Parameters
+    ----------
+    q0, qf : initial and final angles [rad] (eq. 5; qd0 = qdf = 0).
+    objective : 'time', 'energy' or 'power' (eqs. 6-8).
+    tf : prescribed final time [s], required for 'energy' and 'power',
+        not allowed for 'time'.
+    load : point load at the tip [kg], 0 to 15.
+    umax : control bound |u_i| <= umax [V] (eq. 9).
+    angle_limits, velocity_limits : whether eqs. 10 and 11 are imposed.
+    """
+
+    q0: tuple[float, float, float] = PAPER_Q0
+    qf: tuple[float, float, float] = PAPER_QF
+    objective: str = "time"
+    tf: float | None = None
+    load: float = 0.0
+    umax: float = rb.U_MAX
+    angle_limits: bool = True
+    velocity_limits: bool = True
+    robot: Robot = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "q0", _as_vector("q0", self.q0))
+        object.__setattr__(self, "qf", _as_vector("qf", self.qf))
+        if self.objective not in OBJECTIVES:
+            raise ValueError(
+                f"unknown objective {self.objective!r}: expected one of "
+                + ", ".join(f"'{k}' ({v})" for k, v in OBJECTIVES.items())
+            )
+        self._check_final_time()
+        if not (np.isfinite(self.umax) and self.umax > 0):
+            raise ValueError(f"umax = {self.umax!r} V must be a positive number")
+        object.__setattr__(self, "umax", float(self.umax))
+        object.__setattr__(self, "robot", Robot(self.load))  # checks the load range
+        object.__setattr__(self, "load", self.robot.load)
+        self._check_boundary_values()
+
+    def _check_final_time(self) -> None:
+        if self.objective == "time":
+            if self.tf is not None:
+                raise ValueError("the minimum-time objective has a free final time: do not prescribe tf")
+            return
+        if self.tf is None:
+            raise ValueError(
+                f"objective {self.objective!r} needs a prescribed final time tf "
+                "(with a free tf the optimal motion becomes infinitely slow, paper sec. 2)"
+            )
+        if not (np.isfinite(self.tf) and self.tf > 0):
+            raise ValueError(f"tf = {self.tf!r} s must be a positive number")
+        object.__setattr__(self, "tf", float(self.tf))
+
+    def _check_boundary_values(self) -> None:
+        if not self.angle_limits:
+            return
+        for name, q in (("q0", self.q0), ("qf", self.qf)):
+            for i, (qi, bound) in enumerate(zip(q, rb.Q_MAX)):
+                if abs(qi) >= bound:
+                    raise ValueError(
+                        f"{name}[{i + 1}] = {qi:g} rad violates the angle bound |q{i + 1}| < {bound:g} rad "
+                        "(eq. 10): no admissible motion starts or ends there"
+                    )
+
+    # -----------------------------------------------------------------
+    @classmethod
+    def paper(cls, objective: str = "time", **kwargs) -> "Problem":
+        """The paper's quarter rotation of eq. 27 with load 0 and all bounds on."""
+        return cls(PAPER_Q0, PAPER_QF, objective=objective, **kwargs)
+
+    def with_(self, **changes) -> "Problem":
+        """A copy with some fields changed (validated again)."""
+        return replace(self, **changes)
+
+    @property
+    def x0(self) -> np.ndarray:
+        """Initial state (q0, 0, x7 = 0) of eqs. 12-14."""
+        return np.concatenate([self.q0, np.zeros(4)])
+
+    @property
+    def xf(self) -> np.ndarray:
+        """Final state (qf, 0) of eqs. 12-13 (x7 is free)."""
+        return np.concatenate([self.qf, np.zeros(3)])
+
+    @property
+    def q_max(self) -> np.ndarray | None:
+        """Angle bounds of eq. 10, or None when they are off."""
+        return np.array(rb.Q_MAX) if self.angle_limits else None
+
+    @property
+    def qd_max(self) -> np.ndarray | None:
+        """Velocity bounds of eq. 11, or None when they are off."""
+        return np.array(rb.QD_MAX) if self.velocity_limits else None
+
+    def describe(self) -> str:
+        bounds = [f"|u| <= {self.umax:g} V"]
+        if self.angle_limits:
+            bounds.append("angle bounds")
+        if self.velocity_limits:
+            bounds.append("velocity bounds")
+        tf = "free tf" if self.tf is None else f"tf = {self.tf:g} s"
+        return (
+            f"{self.objective} ({tf}), q0 = {self.q0}, qf = {self.qf}, load {self.load:g} kg, "
+            + ", ".join(bounds)
+        )
