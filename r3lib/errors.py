@@ -1,0 +1,17 @@
+"""Exceptions of r3lib."""
+from __future__ import annotations
+
+
+class ConvergenceError(RuntimeError):
+    """A solver did not converge; ``diagnostics`` says how far it got.
+
+    Raised instead of returning a trajectory that would look like a result.
+    """
+
+    def __init__(self, message: str, diagnostics: dict | None = None) -> None:
+        super().__init__(message)
+        self.diagnostics = dict(diagnostics or {})
+
+
+class StructureError(ValueError):
+    """A switching structure could not be read off, or is inconsistent."""
