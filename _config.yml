@@ -12,6 +12,7 @@ parse:
   myst_enable_extensions: [dollarmath, amsmath, colon_fence, deflist]
 sphinx:
   config:
+    nb_render_markdown_format: myst
     html_show_copyright: false
     suppress_warnings: ["mystnb.unknown_mime_type"]
 html:
