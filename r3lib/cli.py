@@ -1,0 +1,183 @@
+"""Command line: ``python -m r3lib solve ...`` (issue 3).
+
+``solve`` computes one optimal motion of the Manutec r3 and prints a progress
+line per grid to stderr; ``--json FILE`` (``-`` for stdout) writes the result.
+Methods are entries of :data:`METHODS`: a function ``(problem, args) -> dict``
+whose dict holds at least ``tf``, ``objective`` and ``integrals``.  A new
+method (e.g. ``hybrid``) is one more entry there.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Callable
+
+from . import collocation, objectives, pipeline
+from .errors import ConvergenceError
+from .problem import OBJECTIVES, PAPER_Q0, PAPER_QF, Problem
+
+VALUE_OPTIONS = ("--objective", "--tf", "--q0", "--qf", "--load", "--umax", "--grids", "--method", "--json")
+"""Options that take a value; ``--q0 -0.5,-1.0,0.8`` is rewritten to ``--q0=-0.5,-1.0,0.8``."""
+
+
+def _vector(text: str) -> tuple[float, float, float]:
+    try:
+        values = tuple(float(v) for v in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected three comma-separated numbers, got {text!r}") from None
+    if len(values) != 3:
+        raise argparse.ArgumentTypeError(f"expected three comma-separated numbers (one per joint), got {text!r}")
+    return values
+
+
+def _grids(text: str) -> tuple[int, ...]:
+    try:
+        grids = tuple(int(v) for v in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected comma-separated integers, got {text!r}") from None
+    if not grids or min(grids) < 3:
+        raise argparse.ArgumentTypeError(f"every grid needs at least 3 points, got {text!r}")
+    return grids
+
+
+def _progress(stats: collocation.NLPStats) -> None:
+    print(
+        f"grid {stats.grid:3d}: NY {stats.ny:4d}  NLEQ {stats.nleq:4d}  {stats.iterations:3d} iterations  "
+        f"{stats.seconds:7.3f} s  tf = {stats.tf:.8f}  objective = {stats.objective:.8g}",
+        file=sys.stderr,
+        flush=True,
+    )
+
+
+def stats_dict(stats: collocation.NLPStats) -> dict:
+    """One Table 1 row as JSON."""
+    keys = ("grid", "ny", "nleq", "iterations", "nzjac", "seconds", "tf", "objective", "status")
+    return {k: getattr(stats, k) for k in keys}
+
+
+def run_collocation(problem: Problem, args: argparse.Namespace) -> dict:
+    """The paper's refinement on ``args.grids`` (sec. 3.3, Table 1), warm-started grid to grid."""
+    solutions = []
+    for grid in args.grids:
+        solutions.append(collocation.solve_collocation(problem, grid, guess=solutions[-1] if solutions else None))
+        _progress(solutions[-1].stats)
+    final = solutions[-1]
+    return {
+        "tf": final.tf,
+        "objective": final.objective,
+        "integrals": final.integrals(),
+        "collocation": [stats_dict(s.stats) for s in solutions],
+    }
+
+
+def run_hybrid(problem: Problem, args: argparse.Namespace) -> dict:
+    """Collocation on ``args.grids``, switching structure, multiple shooting (sec. 3.4, issue 4)."""
+    result = pipeline.hybrid(problem, args.grids)
+    for sol in result.collocation:
+        _progress(sol.stats)
+    shot = result.shooting
+    print(f"shooting: {shot.nodes} nodes, {shot.structure.ns} switching points, {shot.iterations} Newton "
+          f"iterations, {shot.seconds:.2f} s, tf = {shot.tf:.10f}", file=sys.stderr, flush=True)
+    out = result.as_dict()
+    out["objective"] = shot.tf if problem.objective == "time" else shot.integrals[problem.objective]
+    out["collocation"] = [stats_dict(s.stats) for s in result.collocation]
+    return out
+
+
+METHODS: dict[str, Callable[[Problem, argparse.Namespace], dict]] = {
+    "collocation": run_collocation,
+    "hybrid": run_hybrid,
+}
+"""Solution methods of ``solve``: name -> function(problem, args) -> result dict."""
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="python -m r3lib", description="Optimal motions of the Manutec r3.")
+    sub = parser.add_subparsers(dest="command", required=True)
+    solve = sub.add_parser("solve", help="compute an optimal point-to-point motion")
+    solve.add_argument("--objective", choices=list(OBJECTIVES), default="time", help="J1 time, J2 energy, J3 power")
+    solve.add_argument("--tf", type=float, default=None, help="prescribed final time [s] (energy, power)")
+    solve.add_argument("--q0", type=_vector, default=PAPER_Q0, help="initial angles a,b,c [rad]")
+    solve.add_argument("--qf", type=_vector, default=PAPER_QF, help="final angles a,b,c [rad]")
+    solve.add_argument("--load", type=float, default=0.0, help="load [kg], 0 to 15")
+    solve.add_argument("--umax", type=float, default=7.5, help="control bound [V]")
+    solve.add_argument("--no-velocity-limits", action="store_true", help="drop the bounds of eq. 11")
+    solve.add_argument("--no-angle-limits", action="store_true", help="drop the bounds of eq. 10")
+    solve.add_argument("--grids", type=_grids, default=collocation.PAPER_GRIDS, help="e.g. 7,13,21,47,81")
+    solve.add_argument("--method", choices=list(METHODS), default="collocation")
+    solve.add_argument("--json", metavar="FILE", default=None, help="write the result as JSON ('-': stdout)")
+    table3 = sub.add_parser("table3", help="the paper's Table 3: the four motions, ours next to the paper's")
+    table3.add_argument("--json", metavar="FILE", default=None, help="write the rows as JSON ('-': stdout)")
+    return parser
+
+
+def _glue_values(argv: list[str]) -> list[str]:
+    """Join value options with their value, so that values starting with '-' are not read as flags."""
+    out, i = [], 0
+    while i < len(argv):
+        if argv[i] in VALUE_OPTIONS and i + 1 < len(argv):
+            out.append(f"{argv[i]}={argv[i + 1]}")
+            i += 2
+        else:
+            out.append(argv[i])
+            i += 1
+    return out
+
+
+def problem_from_args(args: argparse.Namespace) -> Problem:
+    """The :class:`Problem` the options describe (raises ValueError for bad input)."""
+    return Problem(
+        args.q0,
+        args.qf,
+        objective=args.objective,
+        tf=args.tf,
+        load=args.load,
+        umax=args.umax,
+        angle_limits=not args.no_angle_limits,
+        velocity_limits=not args.no_velocity_limits,
+    )
+
+
+def _write_json(result: dict, target: str) -> None:
+    text = json.dumps(result, indent=2)
+    if target == "-":
+        print(text)
+    else:
+        with open(target, "w", encoding="utf-8") as fh:
+            fh.write(text + "\n")
+
+
+def run_table3(args: argparse.Namespace) -> int:
+    """``table3``: solve the four motions of Table 3 and print them next to the paper's (issue 5)."""
+    try:
+        rows = objectives.table3(objectives.table3_motions())
+    except ConvergenceError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 1
+    print(objectives.format_table3(rows), file=sys.stderr if args.json == "-" else sys.stdout)
+    if args.json is not None:
+        _write_json({"table3": [row.as_dict() for row in rows]}, args.json)
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point; returns the exit status (0 ok, 1 no convergence, 2 bad input)."""
+    parser = build_parser()
+    args = parser.parse_args(_glue_values(list(sys.argv[1:] if argv is None else argv)))
+    if args.command == "table3":
+        return run_table3(args)
+    try:
+        problem = problem_from_args(args)
+        print(f"{args.method}: {problem.describe()}", file=sys.stderr)
+        result = METHODS[args.method](problem, args)
+    except ConvergenceError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 1
+    except ValueError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    result = {"method": args.method, "problem": problem.describe(), **result}
+    if args.json is not None:
+        _write_json(result, args.json)
+    return 0

@@ -1,0 +1,457 @@
+"""Necessary conditions of optimality (paper sec. 3.1, eqs. 15-26).
+
+The formulation is the paper's: Bryson, Denham and Dreyfus (BDD).  The
+Hamiltonian of eq. 20 adjoins the first total time derivative of an active
+velocity constraint S_{3+i} = qd_i^2 - qd_i,max^2 (first order) and the second
+derivative of an active angle constraint S_i = q_i^2 - q_i,max^2 (second
+order) with a multiplier eta_i(t) >= 0.
+
+Write the accelerations of eq. 13 as qdd = a(x) + B(x) u with B = M^-1 D.
+The coefficient of u_j in H is the switching function
+
+    W_j = (lambda^2)^T B e_j,
+
+i.e. eq. 24 with the drive matrix D included (eq. 24 prints the column of
+M^-1 alone; with d_1 = -126 < 0 that would flip the sign of u_1).
+
+On an arc every joint j follows one *control law* (:data:`JOINT_LAWS`):
+``bang+``/``bang-`` (u_j = +-u_max, eq. 24), ``velocity+``/``velocity-``
+(qd_j on its upper/lower bound, boundary control from S_{3+j}^(1) = 0),
+``angle+``/``angle-`` (q_j on its bound, boundary control from
+S_j^(2) = 0), or ``stationary`` (dH/du_j = 0, eq. 26, for the energy and
+power objectives).  The boundary controls, the multipliers eta and the
+stationary controls solve one linear system (H is at most quadratic in u), so
+one, two or three joints may be constrained at once.  The adjoints follow
+eq. 21, lambda' = -dH/dx with u and eta held fixed, by CasADi's automatic
+differentiation.
+
+Junction conditions (each one is the continuity of H, see
+:func:`junction_conditions_text`): entry of joint i into a velocity bound at
+t_e: qd_i(t_e) = +-qd_i,max, W~_i(t_e-) = 0 and the jump
+lambda(t_e+) = lambda(t_e-) - nu dS_{3+i}/dx (nu >= 0, which then equals
+eta_i(t_e+)); exit: eta_i(t_x-) = 0 and lambda continuous; bang-bang switch of
+u_j: W~_j = 0; end: x(tf) = xf and, for free tf, H(tf) = -1 (eq. 25).
+
+The collocation's costate estimates belong to the direct-adjoining form
+(eq. 28, Jacobson, Lele and Speyer); on constrained arcs they relate to the
+BDD adjoints by lambda~ = lambda_BDD + sum_i eta_i grad_x S_i^(k-1) (Remark 5),
+see :func:`bdd_from_direct`.
+"""
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from .model import casadi_functions, drive_matrix, integrand
+from .problem import Problem
+
+JOINT_LAWS = ("bang+", "bang-", "velocity+", "velocity-", "angle+", "angle-", "stationary")
+"""The control laws a joint can follow on an arc."""
+
+NX = 6
+"""States x = (q, qd) of eqs. 12-13 (x7 is carried as a quadrature)."""
+
+NY = 2 * NX + 2
+"""ODE size of the BVP: states, adjoints, and the two integrals sum u^2, sum (qd u)^2."""
+
+
+def check_law(law) -> tuple[str, str, str]:
+    """Validate a per-joint control law (3 entries of :data:`JOINT_LAWS`)."""
+    law = tuple(law)
+    if len(law) != 3 or any(j not in JOINT_LAWS for j in law):
+        raise ValueError(f"a control law needs one of {JOINT_LAWS} per joint, got {law!r}")
+    return law
+
+
+def law_side(entry: str) -> int:
+    """+1 for an upper bound or +u_max, -1 for a lower bound or -u_max, 0 for 'stationary'."""
+    return {"+": 1, "-": -1}.get(entry[-1], 0)
+
+
+def law_kind(entry: str) -> str:
+    """'bang', 'velocity', 'angle' or 'stationary'."""
+    return entry.rstrip("+-")
+
+
+# --------------------------------------------------------------------------
+# Building blocks (CasADi SX)
+# --------------------------------------------------------------------------
+
+
+@functools.lru_cache(maxsize=None)
+def _split_dynamics(load: float) -> ca.Function:
+    """qdd = a(x) + B(x) u with B = M^-1 D (eq. 13): Function x[6] -> (a[3], B[3x3])."""
+    f = casadi_functions()
+    x = ca.SX.sym("x", NX)
+    q, qd = x[:3], x[3:]
+    m = f.mass_matrix(q, load)
+    a = ca.solve(m, f.coriolis(q, qd, load) + f.gravity(q, load))
+    b = ca.solve(m, ca.DM(drive_matrix()))
+    return ca.Function("split", [x], [a, b], ["x"], ["a", "B"])
+
+
+def constraint_derivative(kind: str, q_i, qd_i, qdd_i):
+    """S_{3+i}^(1) = 2 qd_i qdd_i (velocity) or S_i^(2) = 2 qd_i^2 + 2 q_i qdd_i (angle), eqs. 17-19."""
+    if kind == "velocity":
+        return 2 * qd_i * qdd_i
+    return 2 * qd_i**2 + 2 * q_i * qdd_i
+
+
+def constraint_target_qdd(kind: str, q_i, qd_i):
+    """qdd_i that keeps the constraint active: 0 (velocity) or -qd_i^2 / q_i (angle)."""
+    return 0 * qd_i if kind == "velocity" else -qd_i**2 / q_i
+
+
+def objective_weight(objective: str) -> float:
+    """lambda_7 of eq. 23: 0 for J1 (no x7 term in eq. 16), 1 for J2 and J3."""
+    return 0.0 if objective == "time" else 1.0
+
+
+def hamiltonian_free_expr(problem: Problem, x, u, lam):
+    """H^free of eq. 16 (with lambda_7 = 1 for J2, J3 by eq. 23)."""
+    a, b = _split_dynamics(problem.load)(x)
+    qdd = a + ca.mtimes(b, u)
+    return (
+        ca.dot(lam[:3], x[3:])
+        + ca.dot(lam[3:6], qdd)
+        + objective_weight(problem.objective) * integrand(problem.objective, x[3:], u)
+    )
+
+
+def hamiltonian_expr(problem: Problem, law, x, u, lam, eta):
+    """H of eq. 20: H^free + sum over constrained joints of eta_i S^(k)_i."""
+    a, b = _split_dynamics(problem.load)(x)
+    qdd = a + ca.mtimes(b, u)
+    h = hamiltonian_free_expr(problem, x, u, lam)
+    for i, entry in enumerate(law):
+        kind = law_kind(entry)
+        if kind in ("velocity", "angle"):
+            h += eta[i] * constraint_derivative(kind, x[i], x[3 + i], qdd[i])
+    return h
+
+
+def _solve_controls(problem: Problem, law, x, lam):
+    """Controls u and multipliers eta on an arc with the given law (eqs. 20, 22, 24, 26).
+
+    Bang controls are fixed; boundary controls keep qdd_i at its target,
+    eta_i makes dH/du_i = 0 for constrained joints, stationary controls make
+    dH/du_j = 0.  All of it is linear in the unknowns (u_A, u_S, eta_A).
+    """
+    law = check_law(law)
+    umax = problem.umax
+    a, b = _split_dynamics(problem.load)(x)
+    u_sym = ca.SX.sym("u", 3)
+    eta_sym = ca.SX.sym("eta", 3)
+    unknowns, residuals = [], []
+    u_parts, eta_parts = [], []
+    h = hamiltonian_expr(problem, law, x, u_sym, lam, eta_sym)
+    hu = ca.gradient(h, u_sym)
+    qdd = a + ca.mtimes(b, u_sym)
+    for i, entry in enumerate(law):
+        kind = law_kind(entry)
+        if kind == "bang":
+            u_parts.append(law_side(entry) * umax)
+            eta_parts.append(0)
+            continue
+        unknowns.append(u_sym[i])
+        u_parts.append(u_sym[i])
+        if kind == "stationary":
+            if problem.objective == "time":
+                raise ValueError("a 'stationary' control law needs the energy or power objective (eq. 26)")
+            residuals.append(hu[i])
+            eta_parts.append(0)
+        else:
+            residuals.append(qdd[i] - constraint_target_qdd(kind, x[i], x[3 + i]))
+            residuals.append(hu[i])
+            unknowns.append(eta_sym[i])
+            eta_parts.append(eta_sym[i])
+    u_vec, eta_vec = ca.vertcat(*u_parts), ca.vertcat(*eta_parts)
+    if not unknowns:
+        return u_vec, eta_vec
+    z = ca.vertcat(*unknowns)
+    r = ca.substitute(ca.vertcat(*residuals), u_sym, u_vec)
+    jac = ca.jacobian(r, z)
+    r0 = ca.substitute(r, z, ca.DM.zeros(z.shape))
+    z_sol = -ca.solve(jac, r0)
+    u_vec = ca.substitute(u_vec, z, z_sol)
+    eta_vec = ca.substitute(eta_vec, z, z_sol)
+    return u_vec, eta_vec
+
+
+def _state_controls(problem: Problem, law, x):
+    """Controls that do not need adjoints: bang and boundary controls only (cross-check)."""
+    law = check_law(law)
+    if any(law_kind(e) == "stationary" for e in law):
+        raise ValueError(f"law {law} has a stationary control, which needs the adjoints")
+    a, b = _split_dynamics(problem.load)(x)
+    u_sym = ca.SX.sym("u", 3)
+    qdd = a + ca.mtimes(b, u_sym)
+    fixed = {i: law_side(e) * problem.umax for i, e in enumerate(law) if law_kind(e) == "bang"}
+    active = [i for i in range(3) if i not in fixed]
+    u_vec = ca.vertcat(*[fixed.get(i, u_sym[i]) for i in range(3)])
+    if not active:
+        return u_vec
+    z = ca.vertcat(*[u_sym[i] for i in active])
+    r = ca.vertcat(*[qdd[i] - constraint_target_qdd(law_kind(law[i]), x[i], x[3 + i]) for i in active])
+    r = ca.substitute(r, u_sym, u_vec)
+    z_sol = -ca.solve(ca.jacobian(r, z), ca.substitute(r, z, ca.DM.zeros(z.shape)))
+    return ca.substitute(u_vec, z, z_sol)
+
+
+# --------------------------------------------------------------------------
+# Arc functions (what shooting integrates)
+# --------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class ArcFunctions:
+    """CasADi functions of one arc, y = (x[6], lambda[6], int sum u^2, int sum (qd u)^2).
+
+    ``rhs(y) -> y'`` (eqs. 13, 14, 21), ``controls(y) -> (u, eta)``,
+    ``hamiltonian(y) -> H`` (eq. 20), ``switching(y) -> (W, W~)`` where
+    W~_j = dH/du_j includes the eta terms of the constrained joints.
+    """
+
+    law: tuple[str, str, str]
+    rhs: ca.Function
+    controls: ca.Function
+    hamiltonian: ca.Function
+    switching: ca.Function
+
+
+def _quadratures(x, u):
+    return ca.vertcat(integrand("energy", x[3:], u), integrand("power", x[3:], u))
+
+
+@functools.lru_cache(maxsize=None)
+def _arc_functions_cached(problem: Problem, law: tuple[str, str, str]) -> ArcFunctions:
+    y = ca.SX.sym("y", NY)
+    x, lam = y[:NX], y[NX : 2 * NX]
+    u, eta = _solve_controls(problem, law, x, lam)
+    xs, us, es = ca.SX.sym("xs", NX), ca.SX.sym("us", 3), ca.SX.sym("es", 3)
+    h_fun = ca.Function("H", [xs, us, lam, es], [hamiltonian_expr(problem, law, xs, us, lam, es)])
+    h_x = ca.Function("Hx", [xs, us, lam, es], [ca.gradient(h_fun(xs, us, lam, es), xs)])
+    a, b = _split_dynamics(problem.load)(x)
+    xdot = ca.vertcat(x[3:], a + ca.mtimes(b, u))
+    lamdot = -h_x(x, u, lam, eta)
+    rhs = ca.Function("rhs", [y], [ca.vertcat(xdot, lamdot, _quadratures(x, u))], ["y"], ["ydot"])
+    w = ca.mtimes(b.T, lam[3:6])
+    w_tilde = ca.gradient(h_fun(x, us, lam, eta), us)
+    w_tilde = ca.substitute(w_tilde, us, u)
+    return ArcFunctions(
+        law=law,
+        rhs=rhs,
+        controls=ca.Function("controls", [y], [u, eta], ["y"], ["u", "eta"]),
+        hamiltonian=ca.Function("H", [y], [h_fun(x, u, lam, eta)], ["y"], ["H"]),
+        switching=ca.Function("W", [y], [w, w_tilde], ["y"], ["W", "W_tilde"]),
+    )
+
+
+def arc_functions(problem: Problem, law) -> ArcFunctions:
+    """The arc functions for ``law`` (3 entries of :data:`JOINT_LAWS`), cached per problem."""
+    return _arc_functions_cached(problem, check_law(law))
+
+
+@dataclass(frozen=True)
+class StateArcFunctions:
+    """Adjoint-free arc: z = (x[6], int sum u^2, int sum (qd u)^2), ``rhs(z)``, ``controls(z) -> u``."""
+
+    law: tuple[str, str, str]
+    rhs: ca.Function
+    controls: ca.Function
+
+
+@functools.lru_cache(maxsize=None)
+def _state_arc_cached(problem: Problem, law: tuple[str, str, str]) -> StateArcFunctions:
+    z = ca.SX.sym("z", NX + 2)
+    x = z[:NX]
+    u = _state_controls(problem, law, x)
+    a, b = _split_dynamics(problem.load)(x)
+    zdot = ca.vertcat(x[3:], a + ca.mtimes(b, u), _quadratures(x, u))
+    return StateArcFunctions(
+        law=law,
+        rhs=ca.Function("rhs_state", [z], [zdot], ["z"], ["zdot"]),
+        controls=ca.Function("u", [z], [u], ["z"], ["u"]),
+    )
+
+
+def state_arc_functions(problem: Problem, law) -> StateArcFunctions:
+    """Arc functions of the state equations alone, for laws without stationary controls."""
+    return _state_arc_cached(problem, check_law(law))
+
+
+# --------------------------------------------------------------------------
+# Junctions and the relation to the collocation's estimates (Remark 5)
+# --------------------------------------------------------------------------
+
+
+def constraint_gradient_x(kind: str, joint: int, x: np.ndarray) -> np.ndarray:
+    """grad_x of S^(k-1): of S_{3+i} = qd_i^2 - qd_max^2 (velocity, k=1) or of
+    S_i^(1) = 2 q_i qd_i (angle, k=2); ``joint`` is 0-based."""
+    g = np.zeros(NX)
+    if kind == "velocity":
+        g[3 + joint] = 2 * x[3 + joint]
+    elif kind == "angle":
+        g[joint] = 2 * x[3 + joint]
+        g[3 + joint] = 2 * x[joint]
+    else:
+        raise ValueError(f"constraint kind must be 'velocity' or 'angle', got {kind!r}")
+    return g
+
+
+def entry_jump(kind: str, joint: int, x, nu):
+    """lambda(t_e+) - lambda(t_e-) = -nu grad_x S_{3+i} = -2 nu qd_i e_{3+i} at the entry of a
+    first order constraint (BDD); ``joint`` 0-based; x and nu numbers or CasADi expressions."""
+    if kind != "velocity":
+        raise ValueError(
+            "entry jumps are implemented for first order (velocity) constraints only; "
+            "second order (angle) constraints need the tangency conditions S = S^(1) = 0"
+        )
+    unit = np.zeros(NX)
+    unit[3 + joint] = 1.0
+    if isinstance(x, (ca.MX, ca.SX)) or isinstance(nu, (ca.MX, ca.SX)):
+        unit = ca.DM(unit)
+    return -2 * nu * x[3 + joint] * unit
+
+
+def bdd_from_direct(lam_tilde: np.ndarray, x: np.ndarray, eta: np.ndarray, kinds) -> np.ndarray:
+    """lambda_BDD = lambda~ - sum_i eta_i grad_x S_i^(k-1) (Remark 5), pointwise.
+
+    Checked numerically for velocity arcs (first order) on the paper's maneuver;
+    the angle (second order) case follows from the same identity
+    H_BDD = (lambda + eta grad_x S^(1))^T f but has not been checked on a solution.
+
+    ``lam_tilde``, ``x``: (N, 6); ``eta``: (N, 3) BDD multipliers (zero off the
+    arcs); ``kinds``: per joint 'velocity', 'angle' or None.
+    """
+    lam_tilde, x, eta = (np.atleast_2d(np.asarray(v, dtype=float)) for v in (lam_tilde, x, eta))
+    if lam_tilde.shape[1] < NX or x.shape[1] < NX or eta.shape[1] != 3 or len({len(lam_tilde), len(x), len(eta)}) != 1:
+        raise ValueError("lam_tilde and x need N rows of at least 6 columns, eta N rows of 3")
+    out = lam_tilde[:, :NX].copy()
+    for j, kind in enumerate(kinds):
+        if kind is None:
+            continue
+        for k in range(len(out)):
+            if eta[k, j] != 0.0:
+                out[k] -= eta[k, j] * constraint_gradient_x(kind, j, x[k])
+    return out
+
+
+def eta_from_bound_multipliers(t: np.ndarray, qd: np.ndarray, lam_qd: np.ndarray, start: int, end: int) -> np.ndarray:
+    """BDD multiplier eta_i(t_k) of a velocity-bound arc on grid points start..end (inclusive).
+
+    Direct adjoining puts a multiplier eta~ on S_{3+i} itself; on a first order
+    arc eta_BDD(t) = int_t^{t_exit} eta~ ds, and the collocation's bound
+    multiplier of qd_i at t_k approximates 2 qd_i eta~(t_k) times a weight.  So
+    eta(t_k) = sum_{k' >= k, interior of the arc} lam_x(qd_i, k') / (2 qd_i(t_k')).
+    The first and last grid points of the arc are excluded (they carry the junctions).
+    """
+    if not (0 <= start < end < len(t)):
+        raise ValueError(f"arc indices must satisfy 0 <= start < end < {len(t)}, got {start}, {end}")
+    eta = np.zeros(len(t))
+    terms = np.zeros(len(t))
+    inner = slice(start + 1, end)
+    terms[inner] = lam_qd[inner] / (2 * qd[inner])
+    tail = np.cumsum(terms[::-1])[::-1]
+    eta[start : end + 1] = tail[start : end + 1]
+    return eta
+
+
+def junction_conditions_text() -> list[tuple[str, str]]:
+    """The junction and boundary conditions of the BDD multipoint BVP, as (event, conditions)."""
+    return [
+        ("entry of qd_i into its bound at t_e",
+         "qd_i(t_e) = +-qd_i,max;  W~_i(t_e-) = 0;  lambda(t_e+) = lambda(t_e-) - nu_i dS_{3+i}/dx, nu_i >= 0"),
+        ("exit of qd_i from its bound at t_x", "eta_i(t_x-) = 0;  lambda continuous"),
+        ("bang-bang switch of u_j at t_s", "W~_j(t_s) = 0  (W~_j = dH/du_j, with the eta terms of active constraints)"),
+        ("t = 0", "x(0) = x0"),
+        ("t = tf", "x(tf) = xf;  H(tf) = -1 for the free final time (eq. 25)"),
+    ]
+
+
+# --------------------------------------------------------------------------
+# Formulas for the reader (sympy) and their size (sec. 3.4: 630 and 3350 lines of MAPLE output)
+# --------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class SymbolicConditions:
+    """The conditions in closed form for load 0: M^-1 = adj(M) / det(M), the
+    Hamiltonian H^free of eq. 16 for J1, and the adjoint right-hand sides -dH/dx (eq. 21)."""
+
+    adjugate: "sp.Matrix"
+    determinant: "sp.Expr"
+    lam: "sp.Matrix"
+    hamiltonian: "sp.Expr"
+    adjoint_rhs: tuple
+
+
+@functools.lru_cache(maxsize=None)
+def symbolic_conditions() -> SymbolicConditions:
+    """Derive M^-1, H^free and the adjoint equations with sympy (J1, load 0; a few seconds)."""
+    import sympy as sp
+
+    from . import model
+
+    s = model.symbols()
+    m = model.mass_matrix_symbolic().subs(s.load, 0)
+    adj = m.adjugate().applyfunc(model.trig_normal)
+    det = model.trig_normal(m.det())
+    d = sp.diag(*[sp.nsimplify(v) for v in drive_matrix().diagonal()])
+    r = d * s.u + model.coriolis_symbolic().subs(s.load, 0) + model.gravity_symbolic().subs(s.load, 0)
+    lam = sp.Matrix(sp.symbols("lambda1:7", real=True))
+    h = (lam[:3, 0].T * s.qd)[0] + (lam[3:, 0].T * (adj * r))[0] / det
+    rhs = tuple(-sp.diff(h, xi) for xi in list(s.q) + list(s.qd))
+    return SymbolicConditions(adj, det, lam, h, rhs)
+
+
+def fortran_size(exprs, name: str, cse: bool) -> dict:
+    """Size of fixed-form Fortran 77 code (72 columns, as MAPLE wrote) assigning ``exprs``
+    to name(1..n): lines, characters and sympy operation count; optionally after
+    common subexpression elimination."""
+    import sympy as sp
+
+    exprs = list(exprs)
+    assignments: list[tuple] = []
+    if cse:
+        reps, exprs = sp.cse(exprs)
+        assignments += list(reps)
+    assignments += [(sp.Symbol(f"{name}({i + 1})"), e) for i, e in enumerate(exprs)]
+    code = "\n".join(sp.fcode(e, assign_to=lhs, source_format="fixed", standard=77) for lhs, e in assignments)
+    return {
+        "lines": len(code.splitlines()),
+        "characters": len(code),
+        "operations": int(sum(sp.count_ops(e) for _, e in assignments)),
+        "assignments": len(assignments),
+    }
+
+
+def symbolic_arc_formulas(active: tuple[int, ...]):
+    """Boundary controls and multipliers on a velocity arc of the joints ``active`` (0-based),
+    in terms of the symbols a_i, B_ij (qdd = a + B u), W_j, qd_i and the free controls.
+
+    Returns (u_A, eta_A, W~) as sympy matrices: u_A = -B_AA^-1 (a_A + B_AF u_F),
+    eta_A = -(B_AA^T)^-1 W_A / (2 qd_A), W~_j = W_j + sum_i 2 qd_i eta_i B_ij.
+    """
+    import sympy as sp
+
+    a = sp.Matrix(sp.symbols("a1:4"))
+    b = sp.Matrix(3, 3, lambda i, j: sp.Symbol(f"B{i + 1}{j + 1}"))
+    w = sp.Matrix(sp.symbols("W1:4"))
+    qd = sp.Matrix(sp.symbols("qd1:4"))
+    u = sp.Matrix(sp.symbols("u1:4"))
+    free = [j for j in range(3) if j not in active]
+    b_aa = b.extract(list(active), list(active))
+    b_af = b.extract(list(active), free) if free else sp.zeros(len(active), 0)
+    u_f = u.extract(free, [0]) if free else sp.zeros(0, 1)
+    u_a = (-b_aa.inv() * (a.extract(list(active), [0]) + b_af * u_f)).applyfunc(sp.simplify)
+    g = sp.diag(*[2 * qd[i] for i in active])
+    eta = (-(g.inv() * b_aa.T.inv()) * w.extract(list(active), [0])).applyfunc(sp.simplify)
+    eta_full = sp.zeros(3, 1)
+    for k, i in enumerate(active):
+        eta_full[i] = eta[k]
+    w_tilde = sp.Matrix([w[j] + sum(2 * qd[i] * eta_full[i] * b[i, j] for i in active) for j in range(3)])
+    return u_a, eta, w_tilde.applyfunc(sp.simplify)

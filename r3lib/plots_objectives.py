@@ -1,0 +1,109 @@
+"""Figures of chapter 6: the paper's Figures 5 and 6 and the time-energy trade-off.
+
+Every function returns a new :class:`matplotlib.figure.Figure` (not managed
+by pyplot).  Lines carry a ``gid`` naming the motion (the Table 3 row) so that
+tests can find them.
+"""
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+
+import numpy as np
+from matplotlib.figure import Figure
+
+from . import figures
+from .objectives import ROWS, Motion, TradeoffPoint
+
+LINE_STYLES = {
+    ROWS[0]: {"linestyle": "-", "color": "black", "linewidth": 1.6},
+    ROWS[3]: {"linestyle": (0, (3, 2)), "color": "tab:green", "linewidth": 1.3},
+    ROWS[2]: {"linestyle": (0, (8, 3)), "color": "tab:blue", "linewidth": 1.3},
+    ROWS[1]: {"linestyle": ":", "color": "tab:red", "linewidth": 1.6},
+}
+"""The paper's Figure 5 legend: state-constrained minimum time (solid), minimum power
+(short dashes), minimum energy (long dashes), unconstrained minimum time (dotted)."""
+
+VARIABLES = (("q", 0, "rad"), ("qd", 3, "rad/s"), ("u", None, "V"))
+"""Rows of Figure 5: angles, velocities, controls."""
+
+
+def _panel_values(motion: Motion, row: str, joint: int) -> np.ndarray:
+    if row == "u":
+        return motion.u[:, joint]
+    offset = 0 if row == "q" else 3
+    return motion.x[:, offset + joint]
+
+
+def figure5(motions: Mapping[str, Motion], bounds: Mapping[str, Sequence[float]] | None = None) -> Figure:
+    """q_i, qd_i and u_i of the four motions over time, one panel per variable (paper Fig. 5).
+
+    ``bounds`` optionally maps 'q', 'qd', 'u' to the three bounds drawn as thin grey lines.
+    """
+    fig = Figure(figsize=(11.0, 8.0), constrained_layout=True)
+    axes = fig.subplots(3, 3, sharex=True)
+    for r, (var, _, unit) in enumerate(VARIABLES):
+        for j in range(3):
+            ax = axes[r, j]
+            for name in ROWS:
+                if name in motions:
+                    m = motions[name]
+                    ax.plot(m.t, _panel_values(m, var, j), label=name, gid=name, **LINE_STYLES[name])
+            if bounds and var in bounds:
+                for s in (1, -1):
+                    ax.axhline(s * bounds[var][j], color="0.6", linewidth=0.6, gid="bound")
+            ax.set_ylabel(f"{'qdot' if var == 'qd' else var}{j + 1} [{unit}]")
+            if r == 2:
+                ax.set_xlabel("t [s]")
+    axes[0, 0].legend(fontsize=7, loc="best")
+    return fig
+
+
+def _increasing(motion: Motion) -> tuple[np.ndarray, np.ndarray]:
+    """Times and angles without the repeated junction times of a shooting solution's dense output."""
+    keep = np.concatenate([[True], np.diff(motion.t) > 0])
+    return motion.t[keep], motion.x[keep, :3]
+
+
+def figure6_snapshots(motion: Motion) -> Figure:
+    """Five snapshots at t = i tf / 4 of a motion and its tip path (paper Fig. 6, left)."""
+    t, q = _increasing(motion)
+    return figures.snapshots_figure(motion.problem.robot, t, q, n=5)
+
+
+def figure6_tip_paths(motions: Mapping[str, Motion]) -> Figure:
+    """The tip paths of the motions, with the paper's line styles (paper Fig. 6, right)."""
+    first = next(iter(motions.values()))
+    trajectories = {name: m.x[:, :3] for name, m in motions.items()}
+    styles = {name: LINE_STYLES[name] for name in motions}
+    return figures.tip_paths_figure(first.problem.robot, trajectories, styles)
+
+
+def tradeoff_figure(points: Sequence[TradeoffPoint], t_min: float, qd_max: Sequence[float],
+                    energy_at_min_time: float | None = None) -> Figure:
+    """J2 (left) and the peak |qd_i| relative to their bounds (right) against tf / t_min.
+
+    Hybrid points are drawn filled, collocation-only points open; the energy
+    integral along the minimum-time motion, if given, as a star at tf / t_min = 1.
+    """
+    fig = Figure(figsize=(11.0, 4.0), constrained_layout=True)
+    ax_e, ax_v = fig.subplots(1, 2)
+    x = np.array([p.tf for p in points]) / t_min
+    energy = np.array([p.energy for p in points])
+    hybrid = np.array([p.method == "hybrid" for p in points])
+    ax_e.plot(x, energy, "-", color="tab:blue", gid="energy")
+    ax_e.plot(x[hybrid], energy[hybrid], "o", color="tab:blue", gid="energy_hybrid")
+    ax_e.plot(x[~hybrid], energy[~hybrid], "o", mfc="white", color="tab:blue", gid="energy_collocation")
+    if energy_at_min_time is not None:
+        ax_e.plot([1.0], [energy_at_min_time], "*", ms=12, color="black", gid="energy_min_time",
+                  label="along the minimum-time motion")
+        ax_e.legend(fontsize=8)
+    ax_e.set_xlabel("tf / minimum time")
+    ax_e.set_ylabel("minimum energy J2 [V^2 s]")
+    peaks = np.array([p.peak_velocity for p in points]) / np.asarray(qd_max)
+    for j in range(3):
+        ax_v.plot(x, peaks[:, j], "o-", label=f"max |qdot{j + 1}| / {qd_max[j]:g}", gid=f"peak_qd{j + 1}")
+    ax_v.axhline(1.0, color="0.5", linewidth=0.8)
+    ax_v.set_xlabel("tf / minimum time")
+    ax_v.set_ylabel("peak velocity / bound")
+    ax_v.legend(fontsize=8)
+    return fig

@@ -1,0 +1,418 @@
+"""The minimum-power motion J3 by the indirect method without a guessed structure (eqs. 8, 16, 21-23, 26).
+
+For J2 and J3 at a prescribed tf, lambda_7 = 1 (eq. 23) and H is quadratic and
+separable in u:
+
+    H = lambda1^T qd + lambda2^T (a + B u) + sum_i c_i u_i^2,   c_i = 1 (J2), qd_i^2 (J3),
+
+so its minimizer over |u_i| <= u_max (eq. 22) is, joint by joint, the stationary
+control -W_i / (2 c_i) of eq. 26 (W = B^T lambda2) clipped to the bound.
+Written as
+
+    u_i = -W_i / max(2 c_i, |W_i| / u_max)                                  (*)
+
+the law is continuous and stays finite where qd_i = 0 (for J3): there the
+control is bang, u_i = -u_max sign(W_i), as the paper notes after eq. 26 for
+t = 0 and t = tf.  Near tf qd3 crosses zero twice, and whether u3 saturates
+around a crossing depends on the size of W3 there: a ratio of two small
+numbers that no collocation grid resolves.  :func:`shoot_clip_law` therefore
+does not read a saturation structure at all: it integrates the canonical
+equations (eqs. 13, 21) with (*) in every arc and solves the boundary value
+problem x(0) = x0, x(tf) = xf by multiple shooting on fixed nodes, the
+unknowns being lambda(0) and the node values.  The junctions (|u_i| reaching
+u_max) are where (*) changes branch; CVODES steps over them with its error
+control (the right-hand side is continuous there, so the solution and its
+sensitivities are continuous too), and :func:`junctions` locates them
+afterwards on the converged trajectory.  The adjoints are continuous (no
+state constraint is active, checked).
+
+Cross-checks: the method also solves J2 (c_i = 1), where it must agree with
+the structured shooting of :mod:`r3lib.energy`; :func:`verify_clip_solution`
+checks the minimum principle with dH/du computed from the generic
+Hamiltonian of :mod:`r3lib.conditions` (not from (*)), H = const, the
+terminal conditions and the state bounds; :func:`recheck_with_scipy`
+re-integrates every segment with SciPy's DOP853 (a different integrator on
+the same model).
+"""
+from __future__ import annotations
+
+import functools
+import time
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+from scipy.integrate import solve_ivp
+from scipy.optimize import brentq
+
+from .collocation import CollocationSolution
+from .conditions import NX, NY, hamiltonian_free_expr
+from .energy import INTEGRAL_OBJECTIVES, Layout, ShootingOptions, _BVP, _newton, _state_bound_checks
+from .errors import StructureError
+from .problem import Problem
+
+CLIP_LAW = ("clip", "clip", "clip")
+"""The law label of every arc of the clip-law BVP (for diagnostics)."""
+
+DENOMINATOR_FLOOR = 1e-300
+"""Keeps (*) defined where W_i = qd_i = 0 hold exactly at once (a set of measure zero)."""
+
+
+# --------------------------------------------------------------------------
+# The canonical equations with the clipped control law
+# --------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class ClipLawFunctions:
+    """CasADi functions of y = (x[6], lambda[6], int sum u^2, int sum (qd u)^2).
+
+    ``rhs(y)`` (eqs. 13, 14, 21 with u from (*)), ``controls(y) -> u``,
+    ``hamiltonian(y) -> H`` (eq. 16, lambda_7 = 1), ``dhdu(y) -> dH/du`` at u,
+    ``margin(y) -> |W_i| - 2 c_i u_max`` (positive where joint i is saturated).
+    """
+
+    rhs: ca.Function
+    controls: ca.Function
+    hamiltonian: ca.Function
+    dhdu: ca.Function
+    margin: ca.Function
+
+
+def _quadratic_coefficients(problem: Problem, x, lam):
+    """W = dH/du at u = 0 and c = (1/2) d^2H/du^2 (diagonal, eq. 26), from the generic H of eq. 16."""
+    u = ca.SX.sym("u", 3)
+    h = hamiltonian_free_expr(problem, x, u, lam)
+    hu = ca.gradient(h, u)
+    w = ca.substitute(hu, u, ca.DM.zeros(3))
+    c = ca.vertcat(*[ca.jacobian(hu[i], u[i]) / 2 for i in range(3)])
+    return w, c
+
+
+@functools.lru_cache(maxsize=None)
+def clip_law_functions(problem: Problem) -> ClipLawFunctions:
+    """The functions of the clip-law BVP for the energy or power problem (cached per problem)."""
+    if problem.objective not in INTEGRAL_OBJECTIVES:
+        raise ValueError(f"the clip law is for the energy and power objectives, not {problem.objective!r}")
+    y = ca.SX.sym("y", NY)
+    x, lam = y[:NX], y[NX : 2 * NX]
+    w, c = _quadratic_coefficients(problem, x, lam)
+    denominator = ca.fmax(ca.fmax(2 * c, ca.fabs(w) / problem.umax), DENOMINATOR_FLOOR)
+    u = -w / denominator
+    us = ca.SX.sym("us", 3)
+    h_fixed_u = hamiltonian_free_expr(problem, x, us, lam)
+    xdot = ca.jacobian(h_fixed_u, lam).T  # f(x, u) = dH/dlambda
+    lamdot = -ca.gradient(h_fixed_u, x)  # eq. 21 with u held fixed (envelope theorem)
+    quad = ca.vertcat(ca.sumsqr(us), ca.sumsqr(x[3:6] * us))
+    rhs = ca.substitute(ca.vertcat(xdot, lamdot, quad), us, u)
+    h = ca.substitute(h_fixed_u, us, u)
+    return ClipLawFunctions(
+        rhs=ca.Function("rhs_clip", [y], [rhs], ["y"], ["ydot"]),
+        controls=ca.Function("u_clip", [y], [u], ["y"], ["u"]),
+        hamiltonian=ca.Function("H_clip", [y], [h], ["y"], ["H"]),
+        dhdu=ca.Function("Hu_clip", [y], [ca.substitute(ca.gradient(h_fixed_u, us), us, u)], ["y"], ["Hu"]),
+        margin=ca.Function("margin", [y], [ca.fabs(w) - 2 * c * problem.umax], ["y"], ["margin"]),
+    )
+
+
+def _integrator(problem: Problem, opts: ShootingOptions, grid=None) -> ca.Function:
+    """CVODES on s in [0, 1] with the segment length as parameter (outputs at ``grid``)."""
+    y = ca.MX.sym("y", NY)
+    dt = ca.MX.sym("dt")
+    dae = {"x": y, "p": dt, "ode": dt * clip_law_functions(problem).rhs(y)}
+    grid = [1.0] if grid is None else list(grid)
+    options = {"reltol": opts.rtol, "abstol": opts.atol, "max_num_steps": 200000}
+    return ca.integrator("clip_arc", "cvodes", dae, 0.0, grid, options)
+
+
+# --------------------------------------------------------------------------
+# Multiple shooting on fixed nodes
+# --------------------------------------------------------------------------
+
+
+def node_times(tf: float, nodes: int) -> np.ndarray:
+    """Equidistant shooting nodes 0 = t_0 < ... < t_S = tf."""
+    if nodes < 1:
+        raise ValueError(f"nodes = {nodes} must be at least 1")
+    return np.linspace(0.0, tf, nodes + 1)
+
+
+def _build_clip_bvp(problem: Problem, opts: ShootingOptions) -> _BVP:
+    """Residuals: continuity of (x, lambda) at the nodes and x(tf) = xf (square system)."""
+    s_count = opts.nodes
+    layout = Layout((CLIP_LAW,), (s_count,), ())
+    z = ca.MX.sym("z", layout.n_unknowns)
+    length = problem.tf / s_count
+    arc = _integrator(problem, opts)
+    starts = [ca.vertcat(ca.DM(problem.x0[:NX]), z[:NX], ca.DM.zeros(2))]
+    for s in range(1, s_count):
+        off = NX + 2 * NX * (s - 1)
+        starts.append(ca.vertcat(z[off : off + 2 * NX], ca.DM.zeros(2)))
+    ends = [arc(x0=y0, p=length)["xf"] for y0 in starts]
+    res = [ends[s][: 2 * NX] - starts[s + 1][: 2 * NX] for s in range(s_count - 1)]
+    res.append(ends[-1][:NX] - ca.DM(problem.xf[:NX]))
+    r = ca.vertcat(*res)
+    lengths = ca.DM.ones(s_count) * length
+    return _BVP(
+        problem,
+        layout,
+        ca.Function("R", [z], [r]),
+        ca.Function("J", [z], [ca.jacobian(r, z)]),
+        ca.Function("segments", [z], [ca.horzcat(*starts), lengths, ca.horzcat(*ends)]),
+    )
+
+
+def initial_unknowns(problem: Problem, guess: CollocationSolution, nodes: int) -> np.ndarray:
+    """lambda(0) and (x, lambda) at the interior nodes from a collocation solution's estimates."""
+    if abs(guess.tf - problem.tf) > 1e-12:
+        raise ValueError(f"the guess has tf = {guess.tf}, the problem tf = {problem.tf}")
+    t = node_times(problem.tf, nodes)[1:-1]
+    lam = np.column_stack([np.interp(t, guess.t, guess.costate[:, j]) for j in range(NX)])
+    x = guess.state(t)[:, :NX] if len(t) else np.zeros((0, NX))
+    return np.concatenate([guess.costate[0, :NX], np.column_stack([x, lam]).ravel()])
+
+
+@dataclass(frozen=True)
+class ClipShootingSolution:
+    """A converged clip-law multiple shooting solution of J2 or J3.
+
+    ``t`` (K,), ``y`` (K, 14) = (x, lambda, int sum u^2, int sum (qd u)^2) on a
+    dense grid (segment ends duplicated), ``u`` (K, 3), ``z`` the BVP unknowns,
+    ``integrals`` {'energy', 'power'}, ``junctions`` (see :func:`junctions`),
+    ``verification`` (see :func:`verify_clip_solution`).
+    """
+
+    problem: Problem
+    options: ShootingOptions
+    t: np.ndarray
+    y: np.ndarray
+    u: np.ndarray
+    z: np.ndarray
+    integrals: dict
+    newton_iterations: int
+    residual_history: list
+    seconds: float
+    junctions: list = field(default_factory=list)
+    verification: dict = field(default_factory=dict)
+
+    @property
+    def x(self) -> np.ndarray:
+        return self.y[:, :NX]
+
+    @property
+    def costate(self) -> np.ndarray:
+        return self.y[:, NX : 2 * NX]
+
+    @property
+    def tf(self) -> float:
+        return float(self.problem.tf)
+
+    @property
+    def objective(self) -> float:
+        """J2 or J3 = x7(tf) (eq. 14)."""
+        return float(self.integrals[self.problem.objective])
+
+    def node_values(self) -> np.ndarray:
+        """(x, lambda) at the nodes t_0 .. t_{S-1} (rows), from the unknowns z."""
+        first = np.concatenate([self.problem.x0[:NX], self.z[:NX]])
+        return np.vstack([first, self.z[NX:].reshape(-1, 2 * NX)])
+
+    def state(self, t) -> np.ndarray:
+        """States at times t, linear interpolation of the dense output (for plots)."""
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        return np.column_stack([np.interp(t, self.t, self.x[:, j]) for j in range(NX)])
+
+    def control(self, t) -> np.ndarray:
+        """Controls at times t, linear interpolation of the dense output (for plots)."""
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        return np.column_stack([np.interp(t, self.t, self.u[:, j]) for j in range(3)])
+
+
+def _dense_clip(problem: Problem, z: np.ndarray, opts: ShootingOptions, points: int):
+    """Times and y on ``points`` per segment (quadratures accumulated over the segments)."""
+    nodes = node_times(problem.tf, opts.nodes)
+    grid = np.linspace(0.0, 1.0, points)
+    dense = _integrator(problem, opts, grid[1:])
+    first = np.concatenate([problem.x0[:NX], z[:NX]])
+    starts = [first] + list(z[NX:].reshape(-1, 2 * NX))
+    ts, ys, quad = [], [], np.zeros(2)
+    for a, b, y0 in zip(nodes[:-1], nodes[1:], starts):
+        y0 = np.concatenate([y0, [0.0, 0.0]])
+        y = np.column_stack([y0, np.array(dense(x0=y0, p=b - a)["xf"])]).T
+        y[:, 2 * NX :] += quad
+        quad = y[-1, 2 * NX :].copy()
+        ts.append(a + (b - a) * grid)
+        ys.append(y)
+    return np.concatenate(ts), np.vstack(ys)
+
+
+def shoot_clip_law(
+    problem: Problem,
+    guess: CollocationSolution,
+    options: ShootingOptions | None = None,
+    dense_points: int = 60,
+) -> ClipShootingSolution:
+    """Solve the necessary conditions of J2 or J3 with the clip law (*) by multiple shooting.
+
+    ``guess`` (a collocation solution of the same problem) gives lambda(0) and
+    the node values; ``options.nodes`` equidistant segments.  Damped Newton
+    with the CVODES sensitivities (:func:`r3lib.energy._newton`).  Raises
+    ConvergenceError if Newton fails and StructureError if the converged
+    solution violates the minimum principle, a state bound or x(tf) = xf.
+    """
+    if not isinstance(problem, Problem) or problem.objective not in INTEGRAL_OBJECTIVES:
+        raise ValueError("shoot_clip_law needs an energy or power Problem")
+    opts = options or ShootingOptions(nodes=20)
+    if dense_points < 2:
+        raise ValueError(f"dense_points = {dense_points} must be at least 2")
+    t_start = time.perf_counter()
+    bvp = _build_clip_bvp(problem, opts)
+    z, history = _newton(bvp, initial_unknowns(problem, guess, opts.nodes), opts)
+    seconds = time.perf_counter() - t_start
+    t, y = _dense_clip(problem, z, opts, dense_points)
+    funs = clip_law_functions(problem)
+    u = np.array(funs.controls.map(len(t))(y.T)).T
+    checks = clip_checks(problem, t, y)
+    verify_clip_solution(checks)
+    sol = ClipShootingSolution(
+        problem, opts, t, y, u, z,
+        {"energy": float(y[-1, 2 * NX]), "power": float(y[-1, 2 * NX + 1])},
+        len(history) - 1, history, seconds, verification=checks,
+    )
+    return _with_junctions(sol)
+
+
+def _with_junctions(sol: ClipShootingSolution) -> ClipShootingSolution:
+    from dataclasses import replace
+
+    return replace(sol, junctions=junctions(sol))
+
+
+# --------------------------------------------------------------------------
+# Verification
+# --------------------------------------------------------------------------
+
+
+def clip_checks(problem: Problem, t: np.ndarray, y: np.ndarray) -> dict:
+    """Minimum-principle and boundary checks along a dense trajectory (eqs. 5, 10, 11, 22).
+
+    dH/du_i is the gradient of the generic H (eq. 16) at the law's u: it must
+    vanish where |u_i| < u_max and satisfy side * dH/du_i <= 0 where
+    u_i = side * u_max (the bound is the minimizer of the convex H).
+    """
+    funs = clip_law_functions(problem)
+    n = len(t)
+    u = np.array(funs.controls.map(n)(y.T)).T
+    hu = np.array(funs.dhdu.map(n)(y.T)).T
+    h = np.array(funs.hamiltonian.map(n)(y.T)).ravel()
+    saturated = np.abs(u) >= problem.umax * (1 - 1e-12)
+    interior = np.abs(u) < problem.umax * (1 - 1e-6)
+    checks = {
+        "hamiltonian": float(h[0]),
+        "hamiltonian_max_deviation": float(np.abs(h - h[0]).max()),
+        "stationarity_max": float(np.abs(hu[interior]).max()) if interior.any() else 0.0,
+        "saturated_sign_violation": float(np.max(np.sign(u[saturated]) * hu[saturated], initial=0.0)),
+        "stationary_bound_violation": float(np.max(np.abs(u) - problem.umax, initial=0.0)),
+        "terminal_residual": float(np.abs(y[-1, :NX] - problem.xf[:NX]).max()),
+        "initial_residual": float(np.abs(y[0, :NX] - problem.x0[:NX]).max()),
+    }
+    checks.update(_state_bound_checks(problem, y[:, :NX]))
+    return checks
+
+
+def verify_clip_solution(checks: dict, tol: float = 1e-7) -> None:
+    """Raise StructureError if a converged clip-law solution is not an extremal (see :func:`clip_checks`)."""
+    problems = []
+    for key in ("stationarity_max", "saturated_sign_violation", "stationary_bound_violation",
+                "terminal_residual", "initial_residual"):
+        if checks[key] > tol:
+            problems.append(f"{key} = {checks[key]:.2e}")
+    for key in ("velocity_bound_ratio", "angle_bound_ratio"):
+        if checks.get(key, 0.0) >= 1.0:
+            problems.append(f"{key} = {checks[key]:.6f}: a state constraint is active (not handled here)")
+    if problems:
+        raise StructureError("the clip-law solution violates the necessary conditions: " + "; ".join(problems))
+
+
+# --------------------------------------------------------------------------
+# Junctions: where |u_i| reaches u_max
+# --------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Junction:
+    """u_joint enters ('entry') or leaves ('exit') the bound side * u_max at time t (joint 0-based)."""
+
+    t: float
+    joint: int
+    side: int
+    kind: str
+
+
+def _state_at(sol: ClipShootingSolution, t: float) -> np.ndarray:
+    """y(t) integrated by CVODES from the node before t (not interpolated)."""
+    nodes = node_times(sol.tf, sol.options.nodes)
+    s = min(int(np.searchsorted(nodes, t, side="right")) - 1, len(nodes) - 2)
+    y0 = np.concatenate([sol.node_values()[s], [0.0, 0.0]])
+    if t == nodes[s]:
+        return y0
+    return np.array(_integrator(sol.problem, sol.options)(x0=y0, p=t - nodes[s])["xf"]).ravel()
+
+
+def junctions(sol: ClipShootingSolution) -> list[Junction]:
+    """All sign changes of the margin |W_i| - 2 c_i u_max on the dense output, each
+    located to ~1e-13 s by Brent's method on the re-integrated trajectory."""
+    funs = clip_law_functions(sol.problem)
+    margin = np.array(funs.margin.map(len(sol.t))(sol.y.T)).T
+    out = []
+    for j in range(3):
+        for k in np.flatnonzero(np.diff(np.sign(margin[:, j])) != 0):
+            a, b = sol.t[k], sol.t[k + 1]
+            if b <= a:
+                continue
+            g = lambda s, j=j: float(funs.margin(_state_at(sol, s))[j])
+            ts = brentq(g, a, b, xtol=1e-14) if g(a) * g(b) < 0 else (a if g(a) == 0 else b)
+            entering = margin[k + 1, j] > margin[k, j]
+            side = int(np.sign(sol.u[k + 1 if entering else k, j]))
+            out.append(Junction(float(ts), j, side, "entry" if entering else "exit"))
+    return sorted(out, key=lambda e: e.t)
+
+
+def saturated_arcs(sol: ClipShootingSolution) -> list[dict]:
+    """The saturated arcs (joint 1-3, side, start, end, length) between the located junctions."""
+    arcs = []
+    for j in range(3):
+        events = [e for e in sol.junctions if e.joint == j]
+        start = 0.0 if abs(sol.u[0, j]) >= sol.problem.umax * (1 - 1e-12) else None
+        side = int(np.sign(sol.u[0, j]))
+        for e in events:
+            if e.kind == "entry":
+                start, side = e.t, e.side
+            elif start is not None:
+                arcs.append({"joint": j + 1, "side": side, "start": start, "end": e.t, "length": e.t - start})
+                start = None
+        if start is not None:
+            arcs.append({"joint": j + 1, "side": side, "start": start, "end": sol.tf, "length": sol.tf - start})
+    return sorted(arcs, key=lambda a: a["start"])
+
+
+def recheck_with_scipy(sol: ClipShootingSolution, rtol: float = 1e-12) -> dict:
+    """Re-integrate every segment from its node values with SciPy's DOP853 and report the largest
+    continuity defect, |x(tf) - xf| and J2, J3 (an independent integrator on the same model)."""
+    funs = clip_law_functions(sol.problem)
+    nodes = node_times(sol.tf, sol.options.nodes)
+    starts = sol.node_values()
+    rhs = lambda _t, y: np.array(funs.rhs(y)).ravel()
+    defect, quad, end = 0.0, np.zeros(2), None
+    for s, (a, b) in enumerate(zip(nodes[:-1], nodes[1:])):
+        y0 = np.concatenate([starts[s], [0.0, 0.0]])
+        end = solve_ivp(rhs, (a, b), y0, method="DOP853", rtol=rtol, atol=1e-13).y[:, -1]
+        quad += end[2 * NX :]
+        if s + 1 < len(starts):
+            defect = max(defect, float(np.abs(end[: 2 * NX] - starts[s + 1]).max()))
+    return {
+        "continuity_defect": defect,
+        "terminal_error": float(np.abs(end[:NX] - sol.problem.xf[:NX]).max()),
+        "energy": float(quad[0]),
+        "power": float(quad[1]),
+    }

@@ -1,0 +1,405 @@
+"""The switching structure of an optimal motion (paper sec. 3.4, Table 2, Fig. 4).
+
+A :class:`Structure` is, per joint, a sequence of arcs covering [0, tf]:
+``control-bound`` (u_j = +-u_max), ``velocity-bound`` (qd_j on its bound,
+eq. 11), ``angle-bound`` (q_j on its bound, eq. 10) or ``free`` (u_j strictly
+inside its bounds, energy and power objectives).  The junctions between
+consecutive arcs of a joint are the switching points: *entry* and *exit* of a
+state constraint and bang-bang *switch* of a control.
+
+:func:`read_structure` reads it off a collocation solution with tolerances:
+state constraints from the states (and the bound multipliers), never from
+the controls, which oscillate on constrained arcs (Remark 4).  It refuses
+(:class:`~r3lib.errors.StructureError`) what it cannot classify: touch
+points, switches closer than the grid resolves, controls between their bounds
+in a time optimal motion (singular arcs), events of two joints in one grid
+interval.  ``Structure.grid_times`` are the estimated switching times in
+Table 2's convention: the first grid point on the bound (entry), the first
+grid point off it (exit), the first grid point off the old control bound
+(switch); the arcs themselves carry sub-grid refinements of these
+(:func:`refined_time`), which start Newton closer to the solution.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .errors import StructureError
+
+ARC_KINDS = ("control-bound", "velocity-bound", "angle-bound", "free")
+"""Kinds of arcs (a joint is on exactly one at any time)."""
+
+_LAW_OF_KIND = {"control-bound": "bang", "velocity-bound": "velocity", "angle-bound": "angle", "free": "stationary"}
+
+
+@dataclass(frozen=True)
+class Arc:
+    """One arc of joint ``joint`` (1..3) on [start, end]; ``side`` is +1 (upper
+    bound / +u_max) or -1 (lower / -u_max), 0 for a free arc."""
+
+    kind: str
+    joint: int
+    start: float
+    end: float
+    side: int
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "start", float(self.start))
+        object.__setattr__(self, "end", float(self.end))
+        object.__setattr__(self, "side", int(self.side))
+        if self.kind not in ARC_KINDS:
+            raise ValueError(f"arc kind must be one of {ARC_KINDS}, got {self.kind!r}")
+        if self.joint not in (1, 2, 3):
+            raise ValueError(f"joint must be 1, 2 or 3, got {self.joint!r}")
+        if not self.start < self.end:
+            raise ValueError(f"an arc needs start < end, got [{self.start}, {self.end}]")
+        if (self.side == 0) != (self.kind == "free") or self.side not in (-1, 0, 1):
+            raise ValueError(f"side must be +-1 for a {self.kind} arc and 0 for a free one, got {self.side!r}")
+
+    @property
+    def law(self) -> str:
+        """The control law of :mod:`r3lib.conditions` on this arc."""
+        base = _LAW_OF_KIND[self.kind]
+        return base if self.side == 0 else base + ("+" if self.side > 0 else "-")
+
+    def as_dict(self) -> dict:
+        return {"kind": self.kind, "joint": self.joint, "start": self.start, "end": self.end, "side": self.side}
+
+
+@dataclass(frozen=True)
+class Event:
+    """A switching point: ``kind`` 'entry', 'exit' or 'switch' of joint ``joint`` (1..3)
+    at estimated time ``time``, between arcs ``before`` and ``after`` of that joint."""
+
+    kind: str
+    joint: int
+    time: float
+    before: Arc
+    after: Arc
+
+
+@dataclass(frozen=True)
+class Structure:
+    """Arcs of the three joints, each sequence covering [0, tf] without gaps."""
+
+    arcs: tuple[Arc, ...]
+    tf: float
+    objective: str = "time"
+    grid_times: tuple[float, ...] = field(default=())
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "arcs", tuple(sorted(self.arcs, key=lambda a: (a.joint, a.start))))
+        for j in (1, 2, 3):
+            _check_joint_sequence(self.joint_arcs(j), self.tf)
+
+    def joint_arcs(self, joint: int) -> list[Arc]:
+        """The arcs of one joint (1..3) in time order."""
+        return [a for a in self.arcs if a.joint == joint]
+
+    @property
+    def events(self) -> list[Event]:
+        """All switching points, sorted by time."""
+        out = []
+        for j in (1, 2, 3):
+            arcs = self.joint_arcs(j)
+            out += [Event(_event_kind(a, b), j, b.start, a, b) for a, b in zip(arcs[:-1], arcs[1:])]
+        return sorted(out, key=lambda e: e.time)
+
+    @property
+    def switching_times(self) -> list[float]:
+        """The switching points, sorted (Table 2)."""
+        return [e.time for e in self.events]
+
+    @property
+    def ns(self) -> int:
+        """NS of Table 1, the number of switching points."""
+        return len(self.events)
+
+    def law_at(self, t: float) -> tuple[str, str, str]:
+        """Control law of each joint at time t (the arc containing t; at a junction the later one)."""
+        laws = []
+        for j in (1, 2, 3):
+            arcs = self.joint_arcs(j)
+            arc = next((a for a in arcs if a.start <= t < a.end), arcs[-1])
+            laws.append(arc.law)
+        return tuple(laws)
+
+    def interval_laws(self) -> list[tuple[str, str, str]]:
+        """The control laws on the intervals between consecutive switching points."""
+        bounds = [0.0] + self.switching_times + [self.tf]
+        return [self.law_at(0.5 * (a + b)) for a, b in zip(bounds[:-1], bounds[1:])]
+
+    def with_times(self, times, tf: float) -> "Structure":
+        """The same structure with new (sorted) switching times and final time."""
+        times = list(times)
+        if len(times) != self.ns:
+            raise ValueError(f"need {self.ns} switching times, got {len(times)}")
+        old = [0.0] + self.switching_times + [self.tf]
+        new = [0.0] + times + [tf]
+        mapping = dict(zip(old, new))
+        if len(mapping) != len(old):
+            raise ValueError("with_times needs a structure with distinct switching times")
+        return Structure(
+            tuple(Arc(a.kind, a.joint, mapping[a.start], mapping[a.end], a.side) for a in self.arcs),
+            tf,
+            self.objective,
+        )
+
+    def as_list(self) -> list[dict]:
+        """JSON-able arcs (kind, joint, start, end, side)."""
+        return [a.as_dict() for a in self.arcs]
+
+
+def _event_kind(before: Arc, after: Arc) -> str:
+    if after.kind in ("velocity-bound", "angle-bound"):
+        return "entry"
+    if before.kind in ("velocity-bound", "angle-bound"):
+        return "exit"
+    return "switch"
+
+
+def _check_joint_sequence(arcs: list[Arc], tf: float) -> None:
+    if not arcs:
+        raise StructureError("every joint needs at least one arc")
+    j = arcs[0].joint
+    if abs(arcs[0].start) > 1e-14 or abs(arcs[-1].end - tf) > 1e-12 * max(1.0, tf):
+        raise StructureError(f"the arcs of joint {j} must cover [0, tf = {tf:g}]")
+    for a, b in zip(arcs[:-1], arcs[1:]):
+        if abs(a.end - b.start) > 1e-12 * max(1.0, tf):
+            raise StructureError(f"joint {j}: gap or overlap between arcs ending {a.end:g} and starting {b.start:g}")
+        if a.kind == b.kind and a.side == b.side:
+            raise StructureError(f"joint {j}: two consecutive {a.kind} arcs with the same side at t = {b.start:g}")
+        if a.kind in ("velocity-bound", "angle-bound") and b.kind in ("velocity-bound", "angle-bound"):
+            raise StructureError(f"joint {j}: state constraint arcs at t = {b.start:g} without an arc in between")
+
+
+# --------------------------------------------------------------------------
+# Reading a structure off a collocation solution
+# --------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Tolerances:
+    """Tolerances of :func:`read_structure`.
+
+    state : relative distance to a state bound that counts as on it (IPOPT
+        leaves qd about 1e-7 inside an active bound).
+    gap_points, gap_depth : interior grid points of a constrained arc where the
+        collocation state leaves the bound (the oscillation of Remark 4) are
+        bridged if there are at most ``gap_points`` in a row and none is farther
+        than ``gap_depth`` (relative) from the bound.
+    control : relative distance to u_max that counts as saturated.
+    """
+
+    state: float = 1e-5
+    gap_points: int = 2
+    gap_depth: float = 0.05
+    control: float = 1e-3
+
+
+def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
+    """Index ranges [i, k] (inclusive) of consecutive True entries."""
+    runs, start = [], None
+    for i, m in enumerate(mask):
+        if m and start is None:
+            start = i
+        if not m and start is not None:
+            runs.append((start, i - 1))
+            start = None
+    if start is not None:
+        runs.append((start, len(mask) - 1))
+    return runs
+
+
+def _bridge(runs: list[tuple[int, int]], closeness: np.ndarray, tol: Tolerances) -> list[tuple[int, int]]:
+    """Merge runs separated by short shallow gaps (Remark 4 oscillations)."""
+    merged: list[tuple[int, int]] = []
+    for run in runs:
+        if merged:
+            gap = range(merged[-1][1] + 1, run[0])
+            if len(gap) <= tol.gap_points and all(closeness[k] <= tol.gap_depth for k in gap):
+                merged[-1] = (merged[-1][0], run[1])
+                continue
+        merged.append(run)
+    return merged
+
+
+def constrained_runs(values: np.ndarray, bound: float, tol: Tolerances, what: str) -> list[tuple[int, int, int]]:
+    """Grid-index ranges (first, last, side) where |values| is on ``bound``.
+
+    Raises StructureError for a bound met at a single grid point (a touch point)
+    or at the first or last grid point (the end points are fixed inside).
+    """
+    dist = (bound - np.abs(values)) / bound
+    out = []
+    for side in (1, -1):
+        on = (dist <= tol.state) & (np.sign(values) == side)
+        closeness = np.where(np.sign(values) == side, dist, np.inf)
+        for a, b in _bridge(_runs(on), closeness, tol):
+            if a == b:
+                raise StructureError(f"{what} touches its bound at a single grid point {a}: a touch point")
+            if a == 0 or b == len(values) - 1:
+                raise StructureError(f"{what} is on its bound at an end point of the motion")
+            out.append((a, b, side))
+    return sorted(out)
+
+
+def _check_separation(runs: list[tuple[int, int, int]], what: str) -> None:
+    for (a0, b0, _), (a1, b1, _) in zip(runs[:-1], runs[1:]):
+        if a1 - b0 <= 1:
+            raise StructureError(f"{what}: constrained arcs at grid points {b0} and {a1} are not separated")
+
+
+def _control_segments(t, u, umax, lo, hi, t_end, tol: Tolerances, joint: int, objective: str) -> list[Arc]:
+    """Arcs of control u_j from t[lo] to t_end, read from the controls at grid points lo..hi
+    (a part of the motion where joint j is not on a state constraint)."""
+    sat = np.where(np.abs(u) >= umax * (1 - tol.control), np.sign(u), 0).astype(int)
+    if objective == "time":
+        return _bang_segments(t, sat, lo, hi, t_end, joint)
+    return _saturation_segments(t, sat, lo, hi, t_end, joint)
+
+
+def _bang_segments(t, sat, lo, hi, t_end, joint) -> list[Arc]:
+    """Bang-bang arcs of a time optimal control: saturated except at isolated grid points."""
+    idx = range(lo, hi + 1)
+    inner = [k for k in idx if sat[k] == 0 and lo < k < hi]
+    for k0, k1 in zip(inner[:-1], inner[1:]):
+        if k1 == k0 + 1:
+            raise StructureError(
+                f"u{joint} lies between its bounds at consecutive grid points t = {t[k0]:.4g}, {t[k1]:.4g}: "
+                "a singular arc or a cluster of switches the grid does not resolve"
+            )
+    signs = [(k, sat[k]) for k in idx if sat[k] != 0]
+    if not signs:
+        raise StructureError(f"u{joint} never reaches a bound on [{t[lo]:.4g}, {t_end:.4g}]")
+    arcs, start, side, prev_k = [], t[lo], signs[0][1], signs[0][0]
+    for k, s in signs[1:]:
+        if s != side:
+            switch_k = prev_k + 1  # first grid point off the old bound (Table 2's convention)
+            if arcs and switch_k - _index(t, arcs[-1].end) <= 2:
+                raise StructureError(
+                    f"u{joint} switches twice within two grid intervals near t = {t[switch_k]:.4g}: "
+                    "a cluster of switches"
+                )
+            arcs.append(Arc("control-bound", joint, start, t[switch_k], side))
+            start, side = t[switch_k], s
+        prev_k = k
+    arcs.append(Arc("control-bound", joint, start, t_end, side))
+    return arcs
+
+
+def _index(t, time) -> int:
+    return int(np.argmin(np.abs(t - time)))
+
+
+def _saturation_segments(t, sat, lo, hi, t_end, joint) -> list[Arc]:
+    """Free and saturated arcs of a control of the energy or power objective.
+
+    A saturated arc runs from its first saturated grid point to the first grid
+    point off the bound (from t[lo] if it starts there); a single saturated
+    grid point inside the part counts as free (it only touches the bound).
+    """
+    arcs, start = [], t[lo]
+    for a, b in _runs(sat[lo : hi + 1] != 0):
+        a, b = a + lo, b + lo
+        if a == b and lo < a < hi:
+            continue
+        if np.any(sat[a : b + 1] != sat[a]):
+            raise StructureError(f"u{joint} goes from one bound to the other at t = {t[a]:.4g} without a free arc")
+        t_a = start if a == lo else t[a]
+        t_b = t_end if b == hi else t[b + 1]
+        if t_a > start:
+            arcs.append(Arc("free", joint, start, t_a, 0))
+        arcs.append(Arc("control-bound", joint, t_a, t_b, int(sat[a])))
+        start = t_b
+    if start < t_end:
+        arcs.append(Arc("free", joint, start, t_end, 0))
+    return arcs
+
+
+def _joint_arcs(sol, joint: int, tol: Tolerances) -> list[Arc]:
+    """All arcs of one joint (1..3): state constrained ones from the states, the rest from u."""
+    problem = sol.problem
+    t, j = sol.t, joint - 1
+    runs = []
+    if problem.qd_max is not None:
+        runs += [(a, b, s, "velocity-bound") for a, b, s in
+                 constrained_runs(sol.x[:, 3 + j], problem.qd_max[j], tol, f"qd{joint}")]
+    if problem.q_max is not None:
+        runs += [(a, b, s, "angle-bound") for a, b, s in
+                 constrained_runs(sol.x[:, j], problem.q_max[j], tol, f"q{joint}")]
+    runs.sort()
+    _check_separation([(a, b, s) for a, b, s, _ in runs], f"joint {joint}")
+    arcs, lo = [], 0
+    for a, b, side, kind in runs:
+        arcs += _control_segments(t, sol.u[:, j], problem.umax, lo, a - 1, t[a], tol, joint, problem.objective)
+        exit_k = b + 1  # first grid point off the bound
+        arcs.append(Arc(kind, joint, t[a], t[exit_k], side))
+        lo = exit_k
+    n = len(t) - 1
+    arcs += _control_segments(t, sol.u[:, j], problem.umax, lo, n, t[n], tol, joint, problem.objective)
+    return arcs
+
+
+def read_structure(sol, tol: Tolerances | None = None) -> Structure:
+    """The switching structure of a collocation solution (sec. 3.4, Table 2's estimates).
+
+    ``sol`` is a :class:`~r3lib.collocation.CollocationSolution`.  The arcs
+    carry sub-grid estimates of the switching points (:func:`refined_time`);
+    ``grid_times`` keeps the grid times of Table 2's convention.  Raises
+    StructureError naming what it met when the structure is not clear.
+    """
+    tol = tol or Tolerances()
+    per_joint = [_joint_arcs(sol, j, tol) for j in (1, 2, 3)]
+    grid = Structure(tuple(a for arcs in per_joint for a in arcs), float(sol.tf), sol.problem.objective)
+    refined = []
+    for arcs in per_joint:
+        times = [refined_time(sol, a, b) for a, b in zip(arcs[:-1], arcs[1:])]
+        bounds = [0.0] + times + [float(sol.tf)]
+        refined += [Arc(a.kind, a.joint, lo, hi, a.side) for a, lo, hi in zip(arcs, bounds[:-1], bounds[1:])]
+    structure = Structure(tuple(refined), float(sol.tf), sol.problem.objective,
+                          grid_times=tuple(grid.switching_times))
+    _check_distinct_events(structure, sol.t)
+    return structure
+
+
+def refined_time(sol, before: Arc, after: Arc) -> float:
+    """A sub-grid estimate of a switching point from the grid values next to it.
+
+    Entry into a velocity bound: the last grid point before it, extrapolated
+    linearly to the bound; exit: the first grid point after it, extrapolated
+    back to the bound; switch: the zero of the piecewise linear control.  The
+    estimate stays within the grid interval of the Table 2 estimate.
+    """
+    t = np.asarray(sol.t)
+    j = before.joint - 1
+    k = int(np.argmin(np.abs(t - after.start)))
+    if "angle-bound" in (before.kind, after.kind) or "free" in (before.kind, after.kind):
+        return float(t[k])
+    if before.kind == after.kind == "control-bound":
+        u = sol.u[:, j]
+        for i in range(max(k - 1, 0), min(k + 1, len(t) - 1)):
+            if u[i] * before.side > 0 >= u[i + 1] * before.side:
+                return float(t[i] + (t[i + 1] - t[i]) * u[i] / (u[i] - u[i + 1]))
+        return float(t[k])
+    qd = np.abs(sol.x[:, 3 + j])
+    bound = sol.problem.qd_max[j]
+    if after.kind == "velocity-bound" and k >= 2:
+        gap, slope = bound - qd[k - 1], (qd[k - 1] - qd[k - 2]) / (t[k - 1] - t[k - 2])
+        return float(t[k - 1] + np.clip(gap / slope if slope > 0 else 0.0, 0.0, t[k] - t[k - 1]))
+    if before.kind == "velocity-bound" and k + 1 < len(t):
+        gap, slope = bound - qd[k], (qd[k] - qd[k + 1]) / (t[k + 1] - t[k])
+        return float(t[k] - np.clip(gap / slope if slope > 0 else 0.0, 0.0, t[k] - t[k - 1]))
+    return float(t[k])
+
+
+def _check_distinct_events(structure: Structure, t: np.ndarray) -> None:
+    events = structure.events
+    h = float(np.min(np.diff(t)))
+    for a, b in zip(events[:-1], events[1:]):
+        if b.time - a.time < 1e-3 * h:
+            raise StructureError(
+                f"the {a.kind} of joint {a.joint} and the {b.kind} of joint {b.joint} fall together at "
+                f"t = {a.time:.4g}: their order is not resolved by the grid"
+            )

@@ -1,0 +1,188 @@
+"""Tests of multiple shooting and the hybrid method (paper sec. 3.2, 3.4, Tables 1-2)."""
+import json
+
+import numpy as np
+import pytest
+from scipy.integrate import simpson
+
+from r3lib import paper
+from r3lib.errors import ConvergenceError, StructureError
+from r3lib.pipeline import hybrid
+from r3lib.plots_shooting import figure3
+from r3lib.problem import Problem
+from r3lib.shooting import NewtonOptions, make_layout, shoot, solve_switching_times
+from r3lib.structure import Arc, Structure
+
+
+@pytest.fixture(scope="module")
+def paper_result():
+    return hybrid(Problem.paper())
+
+
+def printed_decimals(value: float) -> int:
+    return len(repr(value).split(".")[1])
+
+
+def test_minimum_time_to_eight_digits(paper_result):
+    assert abs(paper_result.tf - paper.TABLE1_SHOOTING["tf"]) < 5e-9
+
+
+def test_table2_final_row_to_its_printed_digits(paper_result):
+    ours = paper_result.shooting.switching_times
+    assert len(ours) == paper.TABLE1_SHOOTING["NS"]
+    for mine, printed in zip(ours, paper.TABLE2_FINAL):
+        assert round(mine, printed_decimals(printed)) == pytest.approx(printed, abs=1e-12), (mine, printed)
+
+
+def test_verification_passes(paper_result):
+    v = paper_result.shooting.verification
+    assert v["passed"]
+    assert v["terminal_error"] <= 1e-10
+    assert v["hamiltonian_max_deviation"] <= 1e-8
+    assert v["switching_sign_violation"] <= 1e-8
+    assert v["eta_min"] >= -1e-10 and v["nu_min"] > 0
+    assert v["bound_violation"] <= 1e-9
+    assert v["nu_minus_eta_entry"] <= 1e-12
+
+
+def test_cross_check_agrees(paper_result):
+    assert paper_result.cross_check_gap() < 1e-9
+    assert paper_result.cross_check.integrals["energy"] == pytest.approx(
+        paper_result.shooting.integrals["energy"], rel=1e-9)
+
+
+def test_integrals_match_the_dense_trajectory(paper_result):
+    """Simpson's rule on every shooting segment (the controls jump at the junctions) against the quadrature."""
+    traj = paper_result.shooting.trajectory
+    n_seg = paper_result.shooting.layout.n_segments
+    t = traj.t.reshape(n_seg, -1)
+    run = np.sum(traj.u**2, axis=1).reshape(n_seg, -1)
+    energy = sum(simpson(r, x=tt) for r, tt in zip(run, t))
+    assert energy == pytest.approx(paper_result.shooting.integrals["energy"], rel=1e-8)
+
+
+def test_shooting_statistics(paper_result):
+    s = paper_result.shooting
+    assert s.nodes == paper.TABLE1_SHOOTING["NKNOT"]
+    assert s.ndeq == 12
+    assert 1 <= s.iterations < 15
+    residuals = [h.residual for h in s.history]
+    assert residuals[-1] < 1e-10 < residuals[0]
+
+
+def test_hamiltonian_is_minus_one_everywhere(paper_result):
+    h = paper_result.shooting.trajectory.H
+    assert np.max(np.abs(h + 1)) < 1e-8
+
+
+def test_as_dict_is_json(paper_result):
+    d = json.loads(json.dumps(paper_result.as_dict()))
+    assert set(d["shooting"]) >= {"nodes", "ndeq", "switches", "newton_iterations", "seconds",
+                                  "switching_times", "hamiltonian_max_deviation"}
+    assert d["shooting"]["switches"] == 8
+    assert {a["kind"] for a in d["structure"]} == {"control-bound", "velocity-bound"}
+    assert d["tf"] == paper_result.tf and set(d["integrals"]) == {"energy", "power"}
+
+
+def test_figure3_has_both_solutions(paper_result):
+    fig = figure3(paper_result.collocation[-1], paper_result.shooting)
+    gids = {line.get_gid() for ax in fig.axes for line in ax.lines}
+    assert {"collocation", "shooting", "collocation-bdd"} <= gids
+
+
+@pytest.mark.parametrize(
+    "q0, qf, load",
+    [
+        ((0.0, -1.5, 0.0), (-1.2, -1.0, -0.8), 15.0),  # two velocity arcs of joint 2
+        ((0.2, -1.0, 0.4), (-0.9, -1.6, -0.6), 8.0),
+    ],
+)
+def test_other_maneuvers_converge_with_cross_check(q0, qf, load):
+    result = hybrid(Problem(q0, qf, load=load))
+    assert result.shooting.verification["passed"]
+    assert result.cross_check_gap() < 1e-9
+    assert result.tf < result.collocation[-1].tf + 1e-3
+
+
+# --------------------------------------------------------------------------
+# Error paths
+# --------------------------------------------------------------------------
+
+def test_newton_failure_raises_with_diagnostics(paper_result):
+    """Two iterations are not enough from the collocation's guess: an error, not a result."""
+    with pytest.raises(ConvergenceError, match="did not converge") as err:
+        shoot(Problem.paper(), paper_result.estimated, paper_result.collocation[-1], options=NewtonOptions(max_iter=2))
+    assert len(err.value.diagnostics["history"]) == 2
+
+
+def test_bad_guess_and_nodes(paper_result):
+    s = paper_result.shooting
+    with pytest.raises(ValueError, match="entries"):
+        shoot(Problem.paper(), s.structure, s.z[:-1])
+    with pytest.raises(ValueError, match="fewer"):
+        make_layout(Problem.paper(), s.structure, nodes=5)
+
+
+def test_angle_bound_arcs_are_refused():
+    arcs = [Arc("control-bound", 1, 0.0, 0.5, 1), Arc("control-bound", 3, 0.0, 0.5, -1),
+            Arc("control-bound", 2, 0.0, 0.2, 1), Arc("angle-bound", 2, 0.2, 0.3, -1),
+            Arc("control-bound", 2, 0.3, 0.5, 1)]
+    with pytest.raises(StructureError, match="angle-bound"):
+        make_layout(Problem.paper(), Structure(tuple(arcs), 0.5))
+
+
+def test_cross_check_needs_a_square_system(paper_result):
+    one_switch = [Arc("control-bound", j, 0.0, 0.2 + 0.05 * j, -1) for j in (1, 2, 3)]
+    one_switch += [Arc("control-bound", j, 0.2 + 0.05 * j, 0.5, 1) for j in (1, 2, 3)]
+    with pytest.raises(StructureError, match="do not fix the times"):
+        solve_switching_times(Problem.paper(), Structure(tuple(one_switch), 0.5))
+    with pytest.raises(ValueError, match="minimum-time"):
+        solve_switching_times(Problem.paper("energy", tf=0.53), paper_result.shooting.structure)
+
+
+def test_structure_for_another_objective_is_refused(paper_result):
+    with pytest.raises(StructureError, match="objective"):
+        make_layout(Problem.paper("energy", tf=0.53), paper_result.shooting.structure)
+
+
+def test_wrong_structure_is_not_returned():
+    """Load 1 kg: the 81-point solution hides a touch of the angle bound of q2; the structure
+    read off it converges, but the solution violates that bound, and the hybrid method refuses it."""
+    with pytest.raises(StructureError, match="violates the necessary conditions.*q2 exceeds its bound"):
+        hybrid(Problem.paper(load=1.0))
+
+
+def test_hybrid_input_checks():
+    with pytest.raises(ValueError, match="Problem"):
+        hybrid("paper")
+
+
+def test_cli_hybrid(tmp_path):
+    """python -m r3lib solve --method hybrid writes the shooting result as JSON (issue 4)."""
+    from r3lib.cli import main
+
+    out = tmp_path / "hybrid.json"
+    assert main(["solve", "--method", "hybrid", "--json", str(out)]) == 0
+    d = json.loads(out.read_text())
+    assert abs(d["tf"] - paper.TABLE1_SHOOTING["tf"]) < 5e-9
+    assert d["shooting"]["switches"] == 8 and d["shooting"]["nodes"] == 15 and d["shooting"]["ndeq"] == 12
+    assert sorted(d["shooting"]["switching_times"]) == d["shooting"]["switching_times"]
+    assert d["shooting"]["hamiltonian_max_deviation"] < 1e-8
+    assert len(d["structure"]) == 11 and {a["joint"] for a in d["structure"]} == {1, 2, 3}
+
+
+def test_same_machinery_minimum_energy():
+    """Stationary controls (dH/du = 0) with saturated arcs: the minimum energy of Table 3."""
+    result = hybrid(Problem.paper("energy", tf=paper.ENERGY_TF))
+    assert result.cross_check is None
+    assert result.shooting.verification["passed"]
+    optimum = paper.TABLE3["minimum energy"][1]
+    assert round(result.shooting.integrals["energy"], 6) == pytest.approx(optimum, abs=1e-12)
+
+
+def test_same_machinery_unconstrained_minimum_time():
+    """Only bang-bang arcs: the unconstrained minimum time of Table 3, with the cross-check."""
+    result = hybrid(Problem.paper(velocity_limits=False, angle_limits=False))
+    assert result.shooting.verification["passed"] and result.cross_check_gap() < 1e-9
+    assert round(result.tf, 8) == pytest.approx(paper.TABLE3["unconstrained minimum time"][0], abs=1e-12)
+    assert all(a.kind == "control-bound" for a in result.shooting.structure.arcs)

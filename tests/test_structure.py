@@ -1,0 +1,174 @@
+"""Tests of the switching structure reader (paper sec. 3.4, Table 2, Fig. 4)."""
+import types
+
+import numpy as np
+import pytest
+
+from r3lib import paper
+from r3lib.collocation import refine
+from r3lib.errors import StructureError
+from r3lib.plots_shooting import figure4
+from r3lib.problem import Problem
+from r3lib.structure import Arc, Structure, read_structure
+
+
+@pytest.fixture(scope="module")
+def paper_collocation():
+    return refine(Problem.paper())[-1]
+
+
+@pytest.fixture(scope="module")
+def paper_structure(paper_collocation):
+    return read_structure(paper_collocation)
+
+
+def test_paper_structure_has_eight_switching_points(paper_structure):
+    s = paper_structure
+    assert s.ns == 8
+    kinds = [(e.kind, e.joint) for e in s.events]
+    assert sorted(k for k, _ in kinds) == ["entry"] * 3 + ["exit"] * 3 + ["switch"] * 2
+    velocity = {a.joint: a.side for a in s.arcs if a.kind == "velocity-bound"}
+    assert velocity == {1: 1, 2: -1, 3: 1}  # qd1 = +3, qd2 = -1.5, qd3 = +5.2
+
+
+def test_grid_estimates_near_table2(paper_structure, paper_collocation):
+    """Table 2's estimated row are grid times of the 81-point solution: ours lie within one grid interval."""
+    h = paper_collocation.t[1] - paper_collocation.t[0]
+    ours = np.array(paper_structure.grid_times)
+    gap = np.abs(ours - np.array(paper.TABLE2_ESTIMATED))
+    assert np.all(gap <= h)
+    assert np.sum(gap < 5e-4) >= 7  # all but one agree to the printed digits
+
+
+def test_refined_estimates_are_closer_to_the_final_points(paper_structure):
+    final = np.array(paper.TABLE2_FINAL)
+    grid_gap = np.abs(np.array(paper_structure.grid_times) - final)
+    refined_gap = np.abs(np.array(paper_structure.switching_times) - final)
+    assert np.max(refined_gap) < np.max(grid_gap)
+    assert np.max(refined_gap) < 3e-3
+
+
+def test_controls_on_constrained_arcs_are_not_used(paper_structure):
+    """The collocation controls oscillate on the velocity arcs (Remark 4); the reader still finds one arc each."""
+    for j in (1, 2, 3):
+        assert sum(a.kind == "velocity-bound" for a in paper_structure.joint_arcs(j)) == 1
+
+
+def test_interval_laws(paper_structure):
+    laws = paper_structure.interval_laws()
+    assert len(laws) == 9
+    assert laws[0] == ("bang-", "bang-", "bang+")
+    assert laws[3] == ("velocity+", "velocity-", "velocity+")
+
+
+def test_figure4_draws_every_arc(paper_structure):
+    fig = figure4(paper_structure)
+    ax = fig.axes[0]
+    bars = [c for c in ax.collections if (c.get_gid() or "").startswith("arc:")]
+    assert len(bars) == len(paper_structure.arcs)
+
+
+# --------------------------------------------------------------------------
+# Synthetic solutions for the refusals
+# --------------------------------------------------------------------------
+
+def synthetic(qd2=None, u2=None, n=41, tf=0.5):
+    """A fake collocation solution: joint 2 as given, joints 1 and 3 with one clean switch."""
+    t = np.linspace(0, tf, n)
+    x = np.zeros((n, 7))
+    u = np.zeros((n, 3))
+    u[:, 0] = np.where(t < 0.2, -7.5, 7.5)
+    u[:, 2] = np.where(t < 0.3, 7.5, -7.5)
+    x[:, 3] = 2.0 * np.sin(np.pi * t / tf)
+    x[:, 5] = 4.0 * np.sin(np.pi * t / tf)
+    x[:, 4] = -1.0 * np.sin(np.pi * t / tf) if qd2 is None else qd2(t)
+    u[:, 1] = np.where(t < tf / 2, -7.5, 7.5) if u2 is None else u2(t)
+    problem = Problem.paper()
+    return types.SimpleNamespace(problem=problem, t=t, x=x, u=u, tf=tf)
+
+
+def test_synthetic_bang_bang_structure():
+    s = read_structure(synthetic())
+    assert s.ns == 3 and all(e.kind == "switch" for e in s.events)
+
+
+def test_touch_point_is_refused():
+    def qd2(t):
+        v = -1.4 * np.sin(np.pi * t / 0.5)
+        v[20] = -1.5
+        return v
+    with pytest.raises(StructureError, match="touch point"):
+        read_structure(synthetic(qd2=qd2))
+
+
+def test_cluster_of_switches_is_refused():
+    def u2(t):
+        return np.where((t > 0.2) & (t < 0.22), 7.5, np.where(t < 0.25, -7.5, 7.5))
+    with pytest.raises(StructureError, match="cluster of switches"):
+        read_structure(synthetic(u2=u2))
+
+
+def test_singular_control_is_refused():
+    def u2(t):
+        return np.where(t < 0.2, -7.5, np.where(t < 0.3, 1.0, 7.5))
+    with pytest.raises(StructureError, match="between its bounds"):
+        read_structure(synthetic(u2=u2))
+
+
+def test_events_at_the_same_time_are_refused():
+    def u2(t):
+        return np.where(t < 0.2, -7.5, 7.5)  # joints 1 and 2 switch together
+    with pytest.raises(StructureError, match="not resolved"):
+        read_structure(synthetic(u2=u2))
+
+
+def test_constraint_at_end_point_is_refused():
+    def qd2(t):
+        v = -1.4 * np.sin(np.pi * t / 0.5)
+        v[-2:] = -1.5
+        return v
+    with pytest.raises(StructureError, match="end point"):
+        read_structure(synthetic(qd2=qd2))
+
+
+def test_oscillating_arc_is_bridged():
+    """Short shallow departures from the bound inside an arc (Remark 4) do not split it."""
+    def qd2(t):
+        v = np.interp(t, [0, 0.1, 0.4, 0.5], [0, -1.5, -1.5, 0])
+        v[np.argmin(np.abs(t - 0.25))] = -1.47
+        return v
+    def u2(t):
+        return np.where(t < 0.1, -7.5, np.where(t < 0.4, 0.3, 7.5))
+    s = read_structure(synthetic(qd2=qd2, u2=u2))
+    arcs = [a for a in s.joint_arcs(2) if a.kind == "velocity-bound"]
+    assert len(arcs) == 1
+
+
+def test_structure_validation():
+    good = [Arc("control-bound", j, 0.0, 1.0, 1) for j in (1, 2, 3)]
+    Structure(tuple(good), 1.0)
+    with pytest.raises(StructureError, match="cover"):
+        Structure(tuple(good[:2] + [Arc("control-bound", 3, 0.0, 0.9, 1)]), 1.0)
+    with pytest.raises(StructureError, match="gap or overlap"):
+        Structure(tuple(good[:2] + [Arc("control-bound", 3, 0.0, 0.4, 1), Arc("control-bound", 3, 0.5, 1.0, -1)]), 1.0)
+    with pytest.raises(StructureError, match="same side"):
+        Structure(tuple(good[:2] + [Arc("control-bound", 3, 0.0, 0.5, 1), Arc("control-bound", 3, 0.5, 1.0, 1)]), 1.0)
+    with pytest.raises(ValueError, match="arc kind"):
+        Arc("coast", 1, 0.0, 1.0, 1)
+    with pytest.raises(ValueError, match="joint"):
+        Arc("free", 4, 0.0, 1.0, 0)
+    with pytest.raises(ValueError, match="start < end"):
+        Arc("free", 1, 1.0, 1.0, 0)
+    with pytest.raises(ValueError, match="side"):
+        Arc("velocity-bound", 1, 0.0, 1.0, 0)
+
+
+def test_evidence_figure_marks_arcs_and_events(paper_collocation, paper_structure):
+    from r3lib.plots_shooting import structure_evidence_figure
+
+    fig = structure_evidence_figure(paper_collocation, paper_structure)
+    assert len(fig.axes) == 3
+    events = sum(1 for ax in fig.axes for line in ax.lines if line.get_gid() == "event")
+    assert events == paper_structure.ns
+    arcs = sum(1 for ax in fig.axes for p in ax.patches if p.get_gid() == "arc")
+    assert arcs == 3
