@@ -7,7 +7,10 @@ STAMP := $(VENV)/.installed
 CHAPTERS := $(sort $(wildcard book/*.md))
 NOTEBOOKS := $(filter-out book/intro.ipynb,$(CHAPTERS:.md=.ipynb))
 
-.PHONY: venv book test unit nbval notebooks benchmark clean
+MATHJAX_VERSION := 3.2.2
+MATHJAX := _mathjax/mathjax/tex-chtml.js
+
+.PHONY: venv book test unit notebooks benchmark clean
 
 venv: $(STAMP)
 
@@ -19,8 +22,15 @@ $(STAMP): environment.txt pyproject.toml
 	touch $(STAMP)
 
 # Execute every chapter (never from a cache) and build _build/html; fail on any error or warning.
-book: venv
+book: venv $(MATHJAX)
 	$(BIN)/jupyter-book build . -W -n --keep-going
+
+# A local MathJax (npm registry), so that the formulas render without internet access.
+$(MATHJAX):
+	rm -rf .mathjax _mathjax
+	npm install --silent --no-save --no-audit --no-fund --prefix .mathjax mathjax@$(MATHJAX_VERSION)
+	mkdir -p _mathjax
+	cp -r .mathjax/node_modules/mathjax/es5 _mathjax/mathjax
 
 # Unit tests of r3lib and nbval on every chapter notebook.
 test: venv

@@ -2,7 +2,7 @@ title: "r3book: optimal control of the Manutec r3"
 author: the r3book authors
 copyright: "2026"
 only_build_toc_files: true
-exclude_patterns: ["**.ipynb", ".venv", "_build", "README.md", "reference", "tests", "benchmarks", "**/.ipynb_checkpoints"]
+exclude_patterns: ["**.ipynb", ".venv", "_build", "README.md", "reference", "tests", "benchmarks", "_mathjax", ".mathjax", "**/.ipynb_checkpoints"]
 execute:
   execute_notebooks: force
   timeout: 1200
@@ -12,6 +12,8 @@ parse:
   myst_enable_extensions: [dollarmath, amsmath, colon_fence, deflist]
 sphinx:
   config:
+    mathjax_path: ../mathjax/tex-chtml.js  # a local copy (make book fetches it), so the book reads offline
+    html_extra_path: [_mathjax]
     nb_render_markdown_format: myst
     html_show_copyright: false
     suppress_warnings: ["mystnb.unknown_mime_type"]
