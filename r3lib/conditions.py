@@ -32,6 +32,15 @@ lambda(t_e+) = lambda(t_e-) - nu dS_{3+i}/dx (nu >= 0, which then equals
 eta_i(t_e+)); exit: eta_i(t_x-) = 0 and lambda continuous; bang-bang switch of
 u_j: W~_j = 0; end: x(tf) = xf and, for free tf, H(tf) = -1 (eq. 25).
 
+For the energy and power objectives H is strictly convex in u (a regular
+Hamiltonian); with first order constraints the optimal control is then
+continuous at every junction (Jacobson, Lele, Speyer 1971; Maurer 1977;
+Hartl, Sethi, Vickson 1995), and the junction condition of joint j is
+u_j(t+) = u_j(t-) (:func:`control_continuity`), plus tangency at an entry.
+At the entry from a free arc it does not contain nu (it reads
+S^(1)(t_e-) = 0); nu is fixed by the exit condition, and nu = eta_i(t_e+)
+follows, i.e. the direct-adjoining costate does not jump.
+
 The collocation's costate estimates belong to the direct-adjoining form
 (eq. 28, Jacobson, Lele and Speyer); on constrained arcs they relate to the
 BDD adjoints by lambda~ = lambda_BDD + sum_i eta_i grad_x S_i^(k-1) (Remark 5),
@@ -317,6 +326,38 @@ def entry_jump(kind: str, joint: int, x, nu):
     return -2 * nu * x[3 + joint] * unit
 
 
+def regular_hamiltonian(objective: str) -> bool:
+    """True for J2 and J3: H contains sum u_i^2 or sum (qd_i u_i)^2 and is strictly convex
+    in u (for J3 where qd_i != 0, e.g. on a velocity bound); False for J1 (H linear in u)."""
+    if objective not in ("time", "energy", "power"):
+        raise ValueError(f"objective must be 'time', 'energy' or 'power', got {objective!r}")
+    return objective != "time"
+
+
+def control_continuity(problem: Problem, law_before, law_after, joint: int, y_minus, y_plus):
+    """u_j(t+) - u_j(t-) at a junction of joint ``joint`` (0-based) for a regular Hamiltonian.
+
+    For H strictly convex in u and a first order state constraint the optimal
+    control is continuous at the junctions (Jacobson, Lele, Speyer 1971; Maurer
+    1977; Hartl, Sethi, Vickson 1995, sec. 4), so H is continuous too.  With
+    the BDD jump lambda(t_e+) = lambda(t_e-) - nu dS_{3+i}/dx this gives, per
+    law pair of joint j:
+
+    * stationary -> velocity (entry; with tangency qd_i = +-qd_i,max): the
+      stationary and the boundary control agree; since u(t_e+) depends on
+      lambda_{3+i} only through (eta_i - nu), this is S^(1)(t_e-) = 2 qd_i qdd_i = 0
+      and then eta_i(t_e+) = nu; nu itself is fixed by the exit condition.
+    * velocity -> stationary (exit): the same as eta_i(t_x-) = 0.
+    * bang <-> stationary (switch): the stationary control reaches +-u_max.
+    * bang <-> velocity: the boundary control equals +-u_max at the junction.
+
+    ``y_minus``, ``y_plus``: y (14 entries) before and after the junction (CasADi or numbers).
+    """
+    u_minus, _ = arc_functions(problem, law_before).controls(y_minus)
+    u_plus, _ = arc_functions(problem, law_after).controls(y_plus)
+    return u_plus[joint] - u_minus[joint]
+
+
 def bdd_from_direct(lam_tilde: np.ndarray, x: np.ndarray, eta: np.ndarray, kinds) -> np.ndarray:
     """lambda_BDD = lambda~ - sum_i eta_i grad_x S_i^(k-1) (Remark 5), pointwise.
 
@@ -369,6 +410,20 @@ def junction_conditions_text() -> list[tuple[str, str]]:
         ("bang-bang switch of u_j at t_s", "W~_j(t_s) = 0  (W~_j = dH/du_j, with the eta terms of active constraints)"),
         ("t = 0", "x(0) = x0"),
         ("t = tf", "x(tf) = xf;  H(tf) = -1 for the free final time (eq. 25)"),
+    ]
+
+
+def regular_junction_conditions_text() -> list[tuple[str, str]]:
+    """The junction conditions for a regular Hamiltonian (energy, power), as (event, conditions)."""
+    return [
+        ("entry of qd_i into its bound at t_e",
+         "qd_i(t_e) = +-qd_i,max;  u_i(t_e+) = u_i(t_e-) (from a free arc: S^(1)_{3+i}(t_e-) = 0);  "
+         "lambda(t_e+) = lambda(t_e-) - nu_i dS_{3+i}/dx, nu_i >= 0, then nu_i = eta_i(t_e+)"),
+        ("exit of qd_i from its bound at t_x",
+         "u_i(t_x+) = u_i(t_x-) (to a free arc: eta_i(t_x-) = 0);  lambda continuous"),
+        ("free control u_j reaches or leaves +-u_max at t_s", "u_j(t_s) = +-u_max (continuity of u_j)"),
+        ("t = 0", "x(0) = x0"),
+        ("t = tf", "x(tf) = xf;  tf prescribed, H constant"),
     ]
 
 

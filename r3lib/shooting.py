@@ -9,10 +9,15 @@ From a :class:`~r3lib.structure.Structure` the necessary conditions of
   bound;
 * conditions: matching of the trajectory at every node (with the jump
   lambda+ = lambda- - nu dS/dx at entries), the junction conditions of every
-  switching point (tangency and W~_i = 0 at an entry, eta_i = 0 at an exit,
-  W~_j = 0 at a bang-bang switch, u_j = +-u_max where a stationary control
-  meets its bound), x(tf) = xf, and H(tf) = -1 (free tf, eq. 25) or
-  sum T_k = tf (prescribed tf).
+  switching point, x(tf) = xf, and H(tf) = -1 (free tf, eq. 25) or
+  sum T_k = tf (prescribed tf).  Junctions for minimum time (H linear in u):
+  tangency and W~_i = 0 at an entry, eta_i = 0 at an exit, W~_j = 0 at a
+  bang-bang switch.  For energy and power (H strictly convex in u, a regular
+  Hamiltonian) the control is continuous at every junction: u_j(t+) = u_j(t-)
+  for the joint j of the junction, plus tangency at an entry; this covers
+  velocity bounds next to free (stationary) arcs, where the entry condition
+  is S^(1)(t_e-) = 0, nu is fixed by the exit condition eta_i(t_x-) = 0, and
+  nu = eta_i(t_e+) follows (the direct-adjoining costate is continuous).
 
 Each interval is integrated on normalized time s in [0, 1] with its length
 as a parameter (dy/ds = T_k F_k(y)), so no integration step crosses a
@@ -57,12 +62,21 @@ INTEGRATOR_OPTIONS = {"reltol": 1e-12, "abstol": 1e-14, "max_num_steps": 100000,
 @dataclass(frozen=True)
 class NewtonOptions:
     """Damped Newton: stop when the scaled correction is below ``step_tol`` and the
-    residual below ``residual_tol``; the damping factor never falls below ``min_damping``."""
+    residual below ``residual_tol``; the damping factor never falls below ``min_damping``.
+
+    ``noise_step_tol``: also stop, with the residual below ``residual_tol``, when a
+    correction below this size fails to halve the previous one after a full step, or
+    no damping factor passes the monotonicity test: the iteration has reached the
+    noise floor of the integrator (ill-conditioned BVPs, e.g. a minimum-energy motion
+    close to the minimum time, stall there with scaled corrections of 1e-10 to 1e-8).
+    The verification of the solution, not this test, certifies the result.
+    """
 
     max_iter: int = 40
     step_tol: float = 1e-11
     residual_tol: float = 1e-10
     min_damping: float = 1e-4
+    noise_step_tol: float = 1e-7
 
 
 # --------------------------------------------------------------------------
@@ -173,12 +187,12 @@ def _check_supported(problem: Problem, structure: Structure) -> None:
                 f"joint {e.joint} has an angle-bound arc (second order state constraint) at t = {e.time:.4g}: "
                 "its junction conditions are not implemented in the BVP"
             )
-        if e.kind in ("entry", "exit"):
+        if e.kind in ("entry", "exit") and not cond.regular_hamiltonian(problem.objective):
             other = e.before if e.kind == "entry" else e.after
             if other.kind != "control-bound":
                 raise StructureError(
                     f"the {e.kind} of joint {e.joint} at t = {e.time:.4g} joins a {other.kind} arc: "
-                    "only junctions of velocity bounds with bang arcs are implemented"
+                    "in a minimum-time structure only junctions of velocity bounds with bang arcs are implemented"
                 )
         if e.kind == "switch" and problem.objective == "time" and "free" in (e.before.kind, e.after.kind):
             raise StructureError(f"a free (stationary) arc in a minimum-time structure at t = {e.time:.4g}")
@@ -210,25 +224,26 @@ def make_layout(problem: Problem, structure: Structure, nodes: int = 15) -> Layo
 # --------------------------------------------------------------------------
 
 
-def _junction_residuals(problem: Problem, event: Event, law_before: tuple, law_after: tuple, y_minus):
-    """Conditions of one switching point, evaluated at y(t-) (all of them are continuity of H)."""
+def _junction_residuals(problem: Problem, event: Event, law_before: tuple, law_after: tuple, y_minus, y_plus):
+    """Conditions of one switching point from y(t-) and y(t+) (after the entry jump).
+
+    Minimum time (H linear in u): tangency and W~_i(t_e-) = 0 at an entry,
+    eta_i(t_x-) = 0 at an exit, W~_j = 0 at a switch.  Energy and power (H
+    strictly convex in u, :func:`conditions.regular_hamiltonian`): the control
+    u_j is continuous at every junction of joint j, plus tangency at an entry
+    (:func:`conditions.control_continuity`).  Each is the continuity of H.
+    """
     j = event.joint - 1
+    y_minus, y_plus = _extended(y_minus), _extended(y_plus)
+    tangency = [y_minus[3 + j] - event.after.side * problem.qd_max[j]] if event.kind == "entry" else []
+    if cond.regular_hamiltonian(problem.objective):
+        return tangency + [cond.control_continuity(problem, law_before, law_after, j, y_minus, y_plus)]
     af = cond.arc_functions(problem, law_before)
-    y_minus = _extended(y_minus)
-    if event.kind == "entry":
-        side = event.after.side
-        _, w_tilde = af.switching(y_minus)
-        return [y_minus[3 + j] - side * problem.qd_max[j], w_tilde[j]]
     if event.kind == "exit":
         _, eta = af.controls(y_minus)
         return [eta[j]]
-    kinds = (cond.law_kind(law_before[j]), cond.law_kind(law_after[j]))
-    if "stationary" in kinds:
-        law_s, bang = (law_before, law_after) if kinds[0] == "stationary" else (law_after, law_before)
-        u, _ = cond.arc_functions(problem, law_s).controls(y_minus)
-        return [u[j] - cond.law_side(bang[j]) * problem.umax]
     _, w_tilde = af.switching(y_minus)
-    return [w_tilde[j]]
+    return tangency + [w_tilde[j]]
 
 
 def _entry_jump(event: Event, y_minus, nu):
@@ -255,9 +270,10 @@ def build_residual(problem: Problem, layout: Layout) -> ca.Function:
         last_of_interval = s + 1 == layout.n_segments or layout.segments[s + 1].interval != seg.interval
         if last_of_interval and seg.interval < len(events):
             event = events[seg.interval]
-            res += _junction_residuals(problem, event, laws[seg.interval], laws[seg.interval + 1], y_end)
-            if event.kind == "entry":
-                y_end = _entry_jump(event, y_end, nus[layout.entries.index(seg.interval)])
+            y_plus = (_entry_jump(event, y_end, nus[layout.entries.index(seg.interval)])
+                      if event.kind == "entry" else y_end)
+            res += _junction_residuals(problem, event, laws[seg.interval], laws[seg.interval + 1], y_end, y_plus)
+            y_end = y_plus
         if s + 1 < layout.n_segments:
             y = z[layout.node(s + 1)]
             res.append(y_end - y)
@@ -292,6 +308,13 @@ def _safe_eval(fun: ca.Function, z: np.ndarray) -> np.ndarray | None:
     return out if np.all(np.isfinite(out)) else None
 
 
+def _at_noise_floor(history: list[NewtonRecord], norm: float, options: NewtonOptions) -> bool:
+    """The last step was a full one, and the correction is tiny but no longer contracting."""
+    if not history or history[-1].damping != 1.0:
+        return False
+    return norm < options.noise_step_tol and norm > 0.5 * history[-1].step
+
+
 def damped_newton(residual: ca.Function, z0: np.ndarray, floors: np.ndarray,
                   options: NewtonOptions = NewtonOptions()) -> tuple[np.ndarray, list[NewtonRecord]]:
     """Solve F(z) = 0 by Newton's method damped with the natural monotonicity test
@@ -313,7 +336,8 @@ def damped_newton(residual: ca.Function, z0: np.ndarray, floors: np.ndarray,
         dz = -sla.lu_solve(lu, f)
         scale = np.maximum(np.abs(z), floors)
         norm = float(np.max(np.abs(dz) / scale))
-        if norm < options.step_tol and np.max(np.abs(f)) < options.residual_tol:
+        if np.max(np.abs(f)) < options.residual_tol and (
+                norm < options.step_tol or _at_noise_floor(history, norm, options)):
             history.append(NewtonRecord(it, float(np.max(np.abs(f))), norm, 0.0))
             return z, history
         damping = min(1.0, 2 * damping)
@@ -325,6 +349,10 @@ def damped_newton(residual: ca.Function, z0: np.ndarray, floors: np.ndarray,
                 if np.max(np.abs(dz_bar) / scale) <= (1 - damping / 4) * norm or norm < 1e3 * options.step_tol:
                     break
             damping /= 2
+            if damping < options.min_damping and np.max(np.abs(f)) < options.residual_tol \
+                    and norm < options.noise_step_tol:
+                history.append(NewtonRecord(it, float(np.max(np.abs(f))), norm, 0.0))
+                return z, history
             if damping < options.min_damping:
                 history.append(NewtonRecord(it, float(np.max(np.abs(f))), norm, damping))
                 raise ConvergenceError(
@@ -461,12 +489,36 @@ def dense_trajectory(problem: Problem, layout: Layout, z: np.ndarray, per_segmen
 VERIFICATION_TOLERANCES = {
     "terminal_error": 1e-10,
     "hamiltonian_max_deviation": 1e-8,
+    "hamiltonian_relative_deviation": 1e-8,
     "switching_sign_violation": 1e-8,
     "eta_min": -1e-10,
     "nu_min": 0.0,
     "bound_violation": 1e-9,
+    "stationarity": 1e-8,
+    "control_jump": 1e-8,
 }
-"""Pass criteria of :func:`verify` (max of the first, second, third and sixth; min of eta and nu)."""
+"""Pass criteria of :func:`verify` (max of the first, second, third and sixth; min of eta and nu;
+H constant: for minimum time max |H + 1| (eq. 25), for a prescribed tf (energy, power)
+max |H - mean H| / max(1, |mean H|), since there H takes an arbitrary value (large close to
+the minimum time) and the integration error of H scales with it;
+for energy and power also max |dH/du_j| on the free controls and the largest relative jump of u
+at a junction, both zero for a regular Hamiltonian)."""
+
+_MAX_CHECKS = ("terminal_error", "switching_sign_violation", "bound_violation",
+               "stationarity", "control_jump")
+
+
+def _stationarity(traj: Trajectory, laws: list) -> float:
+    """max |dH/du_j| = |W~_j| over the stationary controls (eq. 26); 0 if there are none."""
+    free = np.array([[cond.law_kind(laws[k][j]) == "stationary" for j in range(3)] for k in traj.interval])
+    return float(np.max(np.abs(traj.W_tilde[free]))) if free.any() else 0.0
+
+
+def control_jumps(problem: Problem, traj: Trajectory) -> np.ndarray:
+    """max_j |u_j(t+) - u_j(t-)| / u_max at every junction between intervals (the dense
+    trajectory holds both one-sided values at the same t)."""
+    k = np.flatnonzero(np.diff(traj.interval) != 0)
+    return np.max(np.abs(traj.u[k + 1] - traj.u[k]), axis=1) / problem.umax if len(k) else np.zeros(0)
 
 
 def _sign_violation(traj: Trajectory, laws: list) -> float:
@@ -500,8 +552,8 @@ def bound_excess(problem: Problem, traj: Trajectory) -> tuple[float, str]:
 def failed_checks(problem: Problem, ver: dict, traj: Trajectory) -> list[str]:
     """The checks of :func:`verify` that fail, in words."""
     tol = VERIFICATION_TOLERANCES
-    out = [f"{k} = {ver[k]:.3g} > {tol[k]:g}" for k in
-           ("terminal_error", "hamiltonian_max_deviation", "switching_sign_violation") if ver[k] > tol[k]]
+    out = [f"{k} = {ver[k]:.3g} > {tol[k]:g}" for k in ("hamiltonian_relative_deviation",) + _MAX_CHECKS
+           if k != "bound_violation" and k in ver and ver[k] > tol[k]]
     if ver["eta_min"] < tol["eta_min"]:
         out.append(f"eta < 0 on a constrained arc (min {ver['eta_min']:.3g})")
     if ver["nu_min"] < tol["nu_min"]:
@@ -512,8 +564,10 @@ def failed_checks(problem: Problem, ver: dict, traj: Trajectory) -> list[str]:
 
 
 def verify(problem: Problem, layout: Layout, z: np.ndarray, traj: Trajectory) -> dict:
-    """The certificate of a shooting solution (issue 4): terminal conditions, H = -1,
-    signs of the switching functions (eq. 24), eta >= 0, nu >= 0, bounds between the nodes."""
+    """The certificate of a shooting solution (issue 4): terminal conditions, H = -1
+    (minimum time; H constant for the prescribed tf of energy and power), signs of the
+    switching functions (eq. 24), eta >= 0, nu >= 0, bounds between the nodes; for energy
+    and power also dH/du = 0 on the free controls and the continuity of u at the junctions."""
     laws = layout.structure.interval_laws()
     x_end = traj.y[-1, : cond.NX]
     h_ref = -1.0 if problem.objective == "time" else float(np.mean(traj.H))
@@ -529,10 +583,15 @@ def verify(problem: Problem, layout: Layout, z: np.ndarray, traj: Trajectory) ->
         "bound_violation": bound_excess(problem, traj)[0],
         "nu_minus_eta_entry": _nu_eta_gap(layout, nus, traj),
     }
+    out["hamiltonian_value"] = float(np.mean(traj.H))
+    out["hamiltonian_relative_deviation"] = out["hamiltonian_max_deviation"] / max(1.0, abs(h_ref))
+    if cond.regular_hamiltonian(problem.objective):
+        jumps = control_jumps(problem, traj)
+        out["stationarity"] = _stationarity(traj, laws)
+        out["control_jump"] = float(np.max(jumps, initial=0.0))
     tol = VERIFICATION_TOLERANCES
     out["passed"] = bool(
-        all(out[k] <= tol[k] for k in ("terminal_error", "hamiltonian_max_deviation",
-                                       "switching_sign_violation", "bound_violation"))
+        all(out[k] <= tol[k] for k in ("hamiltonian_relative_deviation",) + _MAX_CHECKS if k in out)
         and out["eta_min"] >= tol["eta_min"] and out["nu_min"] >= tol["nu_min"]
     )
     return out

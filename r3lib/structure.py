@@ -298,7 +298,10 @@ def _saturation_segments(t, sat, lo, hi, t_end, joint) -> list[Arc]:
 
     A saturated arc runs from its first saturated grid point to the first grid
     point off the bound (from t[lo] if it starts there); a single saturated
-    grid point inside the part counts as free (it only touches the bound).
+    grid point inside the part counts as free (it only touches the bound); one
+    at the final time starts a short saturated arc in the middle of the last
+    grid interval (if it only touches, shooting shrinks that arc to nothing
+    and refuses it).
     """
     arcs, start = [], t[lo]
     for a, b in _runs(sat[lo : hi + 1] != 0):
@@ -309,6 +312,8 @@ def _saturation_segments(t, sat, lo, hi, t_end, joint) -> list[Arc]:
             raise StructureError(f"u{joint} goes from one bound to the other at t = {t[a]:.4g} without a free arc")
         t_a = start if a == lo else t[a]
         t_b = t_end if b == hi else t[b + 1]
+        if t_b <= t_a:  # saturated at the final grid point only: a short arc ending at tf
+            t_a = t[a] - 0.5 * (t[a] - t[a - 1])
         if t_a > start:
             arcs.append(Arc("free", joint, start, t_a, 0))
         arcs.append(Arc("control-bound", joint, t_a, t_b, int(sat[a])))
@@ -375,8 +380,10 @@ def refined_time(sol, before: Arc, after: Arc) -> float:
     t = np.asarray(sol.t)
     j = before.joint - 1
     k = int(np.argmin(np.abs(t - after.start)))
-    if "angle-bound" in (before.kind, after.kind) or "free" in (before.kind, after.kind):
+    if "angle-bound" in (before.kind, after.kind):
         return float(t[k])
+    if "free" in (before.kind, after.kind):
+        return _free_junction_time(sol, before, after, int(np.searchsorted(t, after.start)))
     if before.kind == after.kind == "control-bound":
         u = sol.u[:, j]
         for i in range(max(k - 1, 0), min(k + 1, len(t) - 1)):
@@ -392,6 +399,31 @@ def refined_time(sol, before: Arc, after: Arc) -> float:
         gap, slope = bound - qd[k], (qd[k] - qd[k + 1]) / (t[k + 1] - t[k])
         return float(t[k] - np.clip(gap / slope if slope > 0 else 0.0, 0.0, t[k] - t[k - 1]))
     return float(t[k])
+
+
+def _free_junction_time(sol, before: Arc, after: Arc, k: int) -> float:
+    """Sub-grid estimate of a junction of a free arc (energy, power), grid index k of Table 2's time.
+
+    The control is continuous there.  Free <-> saturated: the free control
+    extrapolated linearly from the two grid points on the free side to +-u_max,
+    kept strictly inside the grid interval before t[k] (1 % of it off its ends).
+    Free <-> velocity bound (a tangential junction, qd_i has a double contact):
+    the middle of that interval.
+    """
+    t = np.asarray(sol.t)
+    h = t[k] - t[k - 1]
+    mid = float(t[k] - 0.5 * h)
+    bang = before if before.kind == "control-bound" else after if after.kind == "control-bound" else None
+    if bang is None:
+        return mid
+    u = sol.u[:, before.joint - 1] * bang.side
+    umax = sol.problem.umax
+    i0, i1 = (k, k + 1) if before is bang else (k - 2, k - 1)  # two free grid points next to the junction
+    if i0 < 0 or i1 >= len(t) or u[i1] == u[i0]:
+        return mid
+    slope = (u[i1] - u[i0]) / (t[i1] - t[i0])
+    crossing = t[i0] + (umax - u[i0]) / slope
+    return float(np.clip(crossing, t[k - 1] + 0.01 * h, t[k] - 0.01 * h))
 
 
 def _check_distinct_events(structure: Structure, t: np.ndarray) -> None:

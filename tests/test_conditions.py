@@ -181,3 +181,63 @@ def test_bad_input_raises():
 def test_junction_conditions_text_names_every_event():
     events = [e for e, _ in cond.junction_conditions_text()]
     assert any("entry" in e for e in events) and any("exit" in e for e in events) and any("switch" in e for e in events)
+
+
+# --------------------------------------------------------------------------
+# Junctions of a regular Hamiltonian (energy): continuity of the control
+# --------------------------------------------------------------------------
+
+FREE = ("stationary", "stationary", "stationary")
+ON_QD1 = ("velocity+", "stationary", "stationary")
+
+
+def input_matrix(problem, x):
+    """B = M^-1 D of qdd = a + B u, from the model (not from conditions)."""
+    return np.linalg.solve(problem.robot.mass_matrix(x[:3]), drive_matrix())
+
+
+def test_regular_hamiltonian():
+    assert not cond.regular_hamiltonian("time")
+    assert cond.regular_hamiltonian("energy") and cond.regular_hamiltonian("power")
+    with pytest.raises(ValueError, match="objective"):
+        cond.regular_hamiltonian("fuel")
+
+
+def test_entry_continuity_is_independent_of_nu_and_is_qdd_zero():
+    """Entry stationary -> velocity: u1(t+) - u1(t-) = -qdd1(t-) B11 / (B B^T)11 for every jump nu,
+    so the jump does not enter the entry condition (derived by hand from dH/du = 0 and qdd1 = 0)."""
+    y = random_y(velocity=[3.0, 0.4, -1.0])
+    u_minus, _ = as_np(*cond.arc_functions(ENERGY, FREE).controls(y))
+    b = input_matrix(ENERGY, y)
+    qdd1 = ENERGY.robot.qdd(y[:3], y[3:6], u_minus)[0]
+    expected = -qdd1 * b[0, 0] / (b @ b.T)[0, 0]
+    for nu in (0.0, 0.7, 25.0):
+        y_plus = y.copy()
+        y_plus[:12] += np.r_[np.zeros(6), cond.entry_jump("velocity", 0, y[:6], nu)]
+        jump = float(cond.control_continuity(ENERGY, FREE, ON_QD1, 0, y, y_plus))
+        assert jump == pytest.approx(expected, rel=1e-9, abs=1e-12)
+    assert abs(expected) > 1e-3  # a random point is not a junction
+
+
+def test_exit_continuity_is_eta_zero():
+    """Exit velocity -> stationary with lambda continuous: u1(t+) - u1(t-) = eta1 qd1 B11."""
+    y = random_y(velocity=[3.0, 0.4, -1.0])
+    _, eta = as_np(*cond.arc_functions(ENERGY, ON_QD1).controls(y))
+    b = input_matrix(ENERGY, y)
+    jump = float(cond.control_continuity(ENERGY, ON_QD1, FREE, 0, y, y))
+    assert jump == pytest.approx(eta[0] * y[3] * b[0, 0], rel=1e-9)
+    assert abs(eta[0]) > 0
+
+
+def test_switch_continuity_is_the_saturation():
+    """Switch stationary -> bang+: the stationary control reaches u_max."""
+    y = random_y()
+    u_free, _ = as_np(*cond.arc_functions(ENERGY, FREE).controls(y))
+    jump = float(cond.control_continuity(ENERGY, FREE, ("bang+", "stationary", "stationary"), 0, y, y))
+    assert jump == pytest.approx(ENERGY.umax - u_free[0], rel=1e-12)
+
+
+def test_regular_junction_conditions_text_names_every_event():
+    events = [e for e, _ in cond.regular_junction_conditions_text()]
+    assert any("entry" in e for e in events) and any("exit" in e for e in events)
+    assert any("u_max" in e for e in events)

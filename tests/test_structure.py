@@ -172,3 +172,38 @@ def test_evidence_figure_marks_arcs_and_events(paper_collocation, paper_structur
     assert events == paper_structure.ns
     arcs = sum(1 for ax in fig.axes for p in ax.patches if p.get_gid() == "arc")
     assert arcs == 3
+
+
+def test_energy_control_saturated_only_at_the_final_point():
+    """A free control that reaches u_max only at the final grid point: a short saturated arc
+    starting inside the last grid interval (never one of zero length)."""
+    sol = synthetic(u2=lambda t: 7.5 * t / t[-1])
+    sol.problem = Problem.paper("energy", tf=sol.tf)
+    sol.u[:, 0] = np.where(sol.t < 0.2, -7.5, 3.0)
+    sol.u[:, 2] = 2.0
+    s = read_structure(sol)
+    assert [a.kind for a in s.joint_arcs(2)] == ["free", "control-bound"]
+    assert sol.t[-2] < s.joint_arcs(2)[1].start < sol.t[-1]
+    assert [a.kind for a in s.joint_arcs(1)] == ["control-bound", "free"]
+
+
+def test_bridging_tolerances_join_a_long_shallow_gap():
+    """Five grid points 1e-4 off the bound inside an arc: two arcs by default, one with the
+    second-try tolerances of the trade-off (pipeline.BRIDGING_TOLERANCES)."""
+    from r3lib.pipeline import BRIDGING_TOLERANCES
+
+    def qd2(t):
+        v = np.interp(t, [0, 0.1, 0.4, 0.5], [0, -1.5, -1.5, 0])
+        k = np.argmin(np.abs(t - 0.25))
+        v[k - 2 : k + 3] = -1.5 * (1 - 1e-4)
+        return v
+
+    def u2(t):
+        return np.where(t < 0.1, -7.5, np.where(t < 0.4, 0.3, 7.5))
+
+    sol = synthetic(qd2=qd2, u2=u2)
+    sol.problem = Problem.paper("energy", tf=sol.tf)  # free controls in the gap
+    sol.u[:, 0], sol.u[:, 2] = 1.0, 2.0
+    default = [a for a in read_structure(sol).joint_arcs(2) if a.kind == "velocity-bound"]
+    bridged = [a for a in read_structure(sol, BRIDGING_TOLERANCES).joint_arcs(2) if a.kind == "velocity-bound"]
+    assert len(default) == 2 and len(bridged) == 1
