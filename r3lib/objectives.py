@@ -51,7 +51,7 @@ ROWS = (
 COLUMNS = ("tf", "energy", "power")
 """Table 3's columns: tf [s], int sum u^2 [V^2 s], int sum (qd u)^2 [V^2 rad^2 / s]."""
 
-POWER_GRIDS = PAPER_GRIDS + (161, 321)
+POWER_GRIDS = PAPER_GRIDS + (161, 321, 641, 1281, 2561)
 """Grids of the minimum-power collocation (the paper used collocation only for J3)."""
 
 
@@ -160,6 +160,7 @@ def solve_power_collocation(grids=POWER_GRIDS) -> Motion:
     sols = refine(row_problem(ROWS[3]), grids)
     motion = motion_from_collocation(ROWS[3], sols[-1])
     motion.details["history"] = [(s.stats.grid, s.objective) for s in sols]
+    motion.details["solution"] = sols[-1]
     return motion
 
 
