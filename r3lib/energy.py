@@ -219,7 +219,8 @@ def _integrator(problem: Problem, law, opts: ShootingOptions, grid=None) -> ca.F
     dt = ca.MX.sym("dt")
     dae = {"x": y, "p": dt, "ode": dt * fun.rhs(y)}
     grid = [1.0] if grid is None else list(grid)
-    return ca.integrator("arc", "cvodes", dae, 0.0, grid, {"reltol": opts.rtol, "abstol": opts.atol})
+    return ca.integrator("arc", "cvodes", dae, 0.0, grid, {"reltol": opts.rtol, "abstol": opts.atol,
+                                                        "disable_internal_warnings": True})
 
 
 @dataclass

@@ -30,10 +30,9 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from . import paper
-from .collocation import PAPER_GRIDS, CollocationSolution, refine, solve_collocation
+from .collocation import PAPER_GRIDS, CollocationSolution, refine
 from .energy import ShootingOptions, read_saturation_structure, shoot
-from .errors import StructureError
-from .pipeline import hybrid
+from .pipeline import hybrid, tradeoff_shooting
 from .problem import Problem
 from .robot import Q_MAX, QD_MAX
 
@@ -302,47 +301,24 @@ class TradeoffPoint:
     note: str = ""
 
 
-def _tradeoff_point(sol: CollocationSolution, shoot_it: bool) -> TradeoffPoint:
-    """A point from a collocation solution, refined by shooting where the structure allows it."""
-    peak_u = tuple(float(v) for v in np.abs(sol.u).max(axis=0))
-    if shoot_it:
-        try:
-            res = shoot(sol.problem, read_saturation_structure(sol), sol)
-        except StructureError as err:
-            note = str(err)
-        else:
-            peak = tuple(float(v) for v in np.abs(res.x[:, 3:6]).max(axis=0))
-            return TradeoffPoint(sol.tf, res.integrals["energy"], res.integrals["power"], peak,
-                                 tuple(float(v) for v in np.abs(res.u).max(axis=0)), "hybrid")
-    else:
-        note = ""
-    peak = tuple(float(v) for v in np.abs(sol.x[:, 3:6]).max(axis=0))
-    ints = sol.integrals()
-    return TradeoffPoint(sol.tf, sol.objective, ints["power"], peak, peak_u, "collocation", note)
+def tradeoff(tfs, problem: Problem | None = None, **options) -> list[TradeoffPoint]:
+    """Minimum energy J2 at each prescribed tf by the hybrid method (sec. 5).
 
-
-def tradeoff(tfs, grid: int = 81, shoot_points: bool = True, load: float = 0.0) -> list[TradeoffPoint]:
-    """Minimum energy J2 at each prescribed tf (continuation in tf, sec. 5).
-
-    The tfs are solved in decreasing order, each collocation warm-started from
-    the previous (slower) solution, the first from a coarse refinement; where the
-    collocation shows no active velocity or angle bound the point is refined
-    by shooting, otherwise the collocation value is kept (method 'collocation',
-    with the reason in ``note``).  Raises ConvergenceError if a collocation fails,
-    e.g. InfeasibleProblemError for a tf below the minimum time on this grid.
+    A thin layer over :func:`r3lib.pipeline.tradeoff_shooting` (continuation in
+    tf from the slowest motion down, collocation, structure, shooting; velocity
+    arcs next to smooth-control arcs included): every point is a verified
+    shooting solution, or the call raises (StructureError/ConvergenceError,
+    naming the tf).  ``problem`` (objective 'energy') gives the maneuver and
+    load, by default the paper's; ``options`` go to ``tradeoff_shooting``.
     """
-    tfs = np.sort(np.asarray(tfs, dtype=float))[::-1]
-    if tfs.ndim != 1 or len(tfs) == 0 or np.any(tfs <= 0):
+    tfs = np.asarray(tfs, dtype=float)
+    if tfs.ndim != 1 or len(tfs) == 0:
         raise ValueError("tfs must be a non-empty list of positive final times")
-    points, guess = [], None
-    for tf in tfs:
-        problem = Problem.paper("energy", tf=float(tf), load=load)
-        if guess is None:
-            guess = refine(problem, (13, 41))[-1]
-        sol = solve_collocation(problem, grid, guess=guess)
-        points.append(_tradeoff_point(sol, shoot_points))
-        guess = sol
-    return points[::-1]
+    return [
+        TradeoffPoint(p.tf, p.energy, p.power, p.peak_velocity, p.peak_control, "hybrid",
+                      f"structure from {p.grid} points; velocity bounds active on joints {p.active_velocity_bounds}")
+        for p in tradeoff_shooting(tfs, problem, **options)
+    ]
 
 
 def table3_motions(power_grids=POWER_GRIDS) -> dict[str, Motion]:

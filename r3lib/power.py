@@ -132,7 +132,7 @@ def _integrator(problem: Problem, opts: ShootingOptions, grid=None) -> ca.Functi
     p = ca.MX.sym("p", 2)
     dae = {"x": y, "p": p, "ode": p[0] * clip_law_functions(problem).rhs(y, p[1])}
     grid = [1.0] if grid is None else list(grid)
-    options = {"reltol": opts.rtol, "abstol": opts.atol, "max_num_steps": 200000}
+    options = {"reltol": opts.rtol, "abstol": opts.atol, "max_num_steps": 200000, "disable_internal_warnings": True}
     return ca.integrator("clip_arc", "cvodes", dae, 0.0, grid, options)
 
 

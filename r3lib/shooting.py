@@ -55,8 +55,11 @@ NXL = 2 * cond.NX
 """ODEs of the BVP: 6 states and 6 adjoints."""
 
 INTEGRATOR_OPTIONS = {"reltol": 1e-12, "abstol": 1e-14, "max_num_steps": 100000,
-                      "linear_multistep_method": "adams", "nonlinear_solver_iteration": "functional"}
-"""CVODES tolerances for the shooting integration."""
+                      "linear_multistep_method": "adams", "nonlinear_solver_iteration": "functional",
+                      "disable_internal_warnings": True}
+"""CVODES tolerances for the shooting integration.  CVODES's own warnings (e.g. on a
+trial Newton step that drives a segment unstable) are not printed; a failed
+integration still raises, and Newton's damping takes a shorter step."""
 
 
 @dataclass(frozen=True)

@@ -95,10 +95,11 @@ def test_table3_assembly(fake_motions):
 
 
 def test_tradeoff_energy_falls_with_tf():
-    pts = ob.tradeoff([0.56, 0.53], grid=41, shoot_points=False)
+    pts = ob.tradeoff([0.56, 0.53])
     assert [p.tf for p in pts] == [0.53, 0.56]
     assert pts[0].energy > pts[1].energy
-    assert all(p.method == "collocation" for p in pts)
+    assert all(p.method == "hybrid" for p in pts)
+    assert pts[0].energy == pytest.approx(ob.solve_integral_motion(ob.ROWS[2]).integrals["energy"], rel=1e-9)
     assert all(np.all(np.array(p.peak_velocity) < np.array([3.0, 1.5, 5.2])) for p in pts)
     with pytest.raises(ValueError):
         ob.tradeoff([])
