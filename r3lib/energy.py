@@ -356,8 +356,23 @@ def _times_ordered(bvp: _BVP, z: np.ndarray) -> bool:
 # --------------------------------------------------------------------------
 
 
+class DenseOutput:
+    """state(t) and control(t) of a shooting solution with dense output arrays
+    ``t``, ``x`` (states) and ``u`` (controls), by linear interpolation (for plots)."""
+
+    def state(self, t) -> np.ndarray:
+        """States at times t, linear interpolation of the dense output (for plots)."""
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        return np.column_stack([np.interp(t, self.t, self.x[:, j]) for j in range(NX)])
+
+    def control(self, t) -> np.ndarray:
+        """Controls at times t, linear interpolation of the dense output (for plots)."""
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        return np.column_stack([np.interp(t, self.t, self.u[:, j]) for j in range(3)])
+
+
 @dataclass(frozen=True)
-class IntegralShootingSolution:
+class IntegralShootingSolution(DenseOutput):
     """A converged multiple shooting solution of J2 or J3 (eqs. 13, 14, 21, 22, 26).
 
     ``t`` (K,), ``x`` (K, 6), ``costate`` (K, 6), ``u`` (K, 3) on a dense
@@ -390,15 +405,6 @@ class IntegralShootingSolution:
         """The optimal value J2 or J3 = x7(tf) (eq. 14)."""
         return float(self.integrals[self.problem.objective])
 
-    def state(self, t) -> np.ndarray:
-        """States at times t, linear interpolation of the dense output (for plots)."""
-        t = np.atleast_1d(np.asarray(t, dtype=float))
-        return np.column_stack([np.interp(t, self.t, self.x[:, j]) for j in range(NX)])
-
-    def control(self, t) -> np.ndarray:
-        """Controls at times t, linear interpolation of the dense output (for plots)."""
-        t = np.atleast_1d(np.asarray(t, dtype=float))
-        return np.column_stack([np.interp(t, self.t, self.u[:, j]) for j in range(3)])
 
 
 def _dense(bvp: _BVP, z: np.ndarray, opts: ShootingOptions, points: int = 25):

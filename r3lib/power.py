@@ -47,7 +47,7 @@ from scipy.optimize import brentq
 
 from .collocation import CollocationSolution
 from .conditions import NX, NY, hamiltonian_free_expr
-from .energy import INTEGRAL_OBJECTIVES, Layout, ShootingOptions, _BVP, _newton, _state_bound_checks
+from .energy import INTEGRAL_OBJECTIVES, DenseOutput, Layout, ShootingOptions, _BVP, _newton, _state_bound_checks
 from .errors import ConvergenceError, StructureError
 from .problem import Problem
 
@@ -202,7 +202,7 @@ def initial_unknowns(problem: Problem, guess, nodes: np.ndarray) -> np.ndarray:
 
 
 @dataclass(frozen=True)
-class ClipShootingSolution:
+class ClipShootingSolution(DenseOutput):
     """A converged clip-law multiple shooting solution of J2 or J3.
 
     ``t`` (K,), ``y`` (K, 14) = (x, lambda, int sum u^2, int sum (qd u)^2) on a
@@ -248,15 +248,6 @@ class ClipShootingSolution:
         first = np.concatenate([self.problem.x0[:NX], self.z[:NX]])
         return np.vstack([first, self.z[NX:].reshape(-1, 2 * NX)])
 
-    def state(self, t) -> np.ndarray:
-        """States at times t, linear interpolation of the dense output (for plots)."""
-        t = np.atleast_1d(np.asarray(t, dtype=float))
-        return np.column_stack([np.interp(t, self.t, self.x[:, j]) for j in range(NX)])
-
-    def control(self, t) -> np.ndarray:
-        """Controls at times t, linear interpolation of the dense output (for plots)."""
-        t = np.atleast_1d(np.asarray(t, dtype=float))
-        return np.column_stack([np.interp(t, self.t, self.u[:, j]) for j in range(3)])
 
 
 def _dense_clip(problem: Problem, nodes: np.ndarray, z: np.ndarray, opts: ShootingOptions, points: int,
