@@ -357,8 +357,18 @@ def _times_ordered(bvp: _BVP, z: np.ndarray) -> bool:
 
 
 class DenseOutput:
-    """state(t) and control(t) of a shooting solution with dense output arrays
-    ``t``, ``x`` (states) and ``u`` (controls), by linear interpolation (for plots)."""
+    """Read-outs shared by the shooting solutions of the integral objectives: tf and
+    J = x7(tf) from ``problem`` and ``integrals``, and state(t) and control(t) by
+    linear interpolation of the dense output arrays ``t``, ``x``, ``u`` (for plots)."""
+
+    @property
+    def tf(self) -> float:
+        return float(self.problem.tf)
+
+    @property
+    def objective(self) -> float:
+        """The optimal value J2 or J3 = x7(tf) (eq. 14)."""
+        return float(self.integrals[self.problem.objective])
 
     def state(self, t) -> np.ndarray:
         """States at times t, linear interpolation of the dense output (for plots)."""
@@ -396,14 +406,6 @@ class IntegralShootingSolution(DenseOutput):
     nodes: int
     verification: dict = field(default_factory=dict)
 
-    @property
-    def tf(self) -> float:
-        return float(self.problem.tf)
-
-    @property
-    def objective(self) -> float:
-        """The optimal value J2 or J3 = x7(tf) (eq. 14)."""
-        return float(self.integrals[self.problem.objective])
 
 
 

@@ -234,14 +234,6 @@ class ClipShootingSolution(DenseOutput):
     def costate(self) -> np.ndarray:
         return self.y[:, NX : 2 * NX]
 
-    @property
-    def tf(self) -> float:
-        return float(self.problem.tf)
-
-    @property
-    def objective(self) -> float:
-        """J2 or J3 = x7(tf) (eq. 14)."""
-        return float(self.integrals[self.problem.objective])
 
     def node_values(self) -> np.ndarray:
         """(x, lambda) at the nodes t_0 .. t_{S-1} (rows), from the unknowns z."""
