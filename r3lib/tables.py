@@ -1,0 +1,17 @@
+"""Tables for the chapters: markdown that the book renders and nbval compares as text."""
+from __future__ import annotations
+
+import math
+
+from IPython.display import Markdown
+from tabulate import tabulate
+
+
+def table(rows, headers, floatfmt: str = "g") -> Markdown:
+    """A GitHub-style markdown table of ``rows`` under ``headers`` (cells kept as given, no number parsing)."""
+    return Markdown(tabulate(rows, headers=headers, tablefmt="github", floatfmt=floatfmt, disable_numparse=True))
+
+
+def magnitude(value: float) -> str:
+    """An upper bound 10^k of a small number, '< 1e-12' (stable text for residuals at rounding level)."""
+    return "0" if value == 0 else f"< 1e{math.floor(math.log10(abs(value))) + 1}"

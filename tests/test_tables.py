@@ -1,0 +1,14 @@
+"""The chapters' table helpers."""
+from r3lib.tables import magnitude, table
+
+
+def test_table_is_github_markdown_with_cells_as_given():
+    md = table([("a", "0.10"), ("b", "2")], ["name", "value"]).data
+    assert md.splitlines()[0].replace(" ", "") == "|name|value|"
+    assert "0.10" in md  # no number parsing: the printed digits stay
+
+
+def test_magnitude_bounds_small_numbers():
+    assert magnitude(0.0) == "0"
+    assert magnitude(3.2e-13) == "< 1e-12"
+    assert magnitude(-4e-9) == "< 1e-8"
