@@ -142,6 +142,27 @@ def hamiltonian_expr(problem: Problem, law, x, u, lam, eta):
     return h
 
 
+DENOMINATOR_FLOOR = 1e-300
+"""Keeps the clipped stationary control defined where W_i = c_i = 0 hold exactly at once."""
+
+
+def quadratic_coefficients(h, u):
+    """W = dH/du at u = 0 and c = (1/2) d^2H/du^2 of an H separable and quadratic in u (eq. 26)."""
+    hu = ca.gradient(h, u)
+    w = ca.substitute(hu, u, ca.DM.zeros(u.shape))
+    c = ca.vertcat(*[ca.jacobian(hu[i], u[i]) / 2 for i in range(u.numel())])
+    return w, c
+
+
+def clipped_stationary_control(w, c, umax: float):
+    """u = -W / max(2c, |W| / u_max): the minimizer of c u^2 + W u over |u| <= u_max (eqs. 22, 26).
+
+    It equals the stationary control -W / (2c) where that is within the bound and
+    +-u_max beyond it, and it stays finite where c = qd_i^2 vanishes (J3).
+    """
+    return -w / ca.fmax(ca.fmax(2 * c, ca.fabs(w) / umax), DENOMINATOR_FLOOR)
+
+
 def _solve_controls(problem: Problem, law, x, lam):
     """Controls u and multipliers eta on an arc with the given law (eqs. 20, 22, 24, 26).
 

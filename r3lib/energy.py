@@ -187,6 +187,11 @@ class ShootingOptions:
         if not all(v > 0 for v in (self.rtol, self.atol, self.tol)):
             raise ValueError("tolerances must be positive")
 
+    @property
+    def cvodes(self) -> dict:
+        """CVODES options: the tolerances, and room for the many steps where a J3 control varies fast."""
+        return {"reltol": self.rtol, "abstol": self.atol, "max_num_steps": 200000, "disable_internal_warnings": True}
+
 
 @dataclass(frozen=True)
 class Layout:
@@ -219,8 +224,7 @@ def _integrator(problem: Problem, law, opts: ShootingOptions, grid=None) -> ca.F
     dt = ca.MX.sym("dt")
     dae = {"x": y, "p": dt, "ode": dt * fun.rhs(y)}
     grid = [1.0] if grid is None else list(grid)
-    return ca.integrator("arc", "cvodes", dae, 0.0, grid, {"reltol": opts.rtol, "abstol": opts.atol,
-                                                        "disable_internal_warnings": True})
+    return ca.integrator("arc", "cvodes", dae, 0.0, grid, opts.cvodes)
 
 
 @dataclass

@@ -46,16 +46,13 @@ from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
 
 from .collocation import CollocationSolution
-from .conditions import NX, NY, hamiltonian_free_expr
+from .conditions import NX, NY, clipped_stationary_control, hamiltonian_free_expr, quadratic_coefficients
 from .energy import INTEGRAL_OBJECTIVES, DenseOutput, Layout, ShootingOptions, _BVP, _newton, _state_bound_checks
 from .errors import ConvergenceError, StructureError
 from .problem import Problem
 
 CLIP_LAW = ("clip", "clip", "clip")
 """The law label of every arc of the clip-law BVP (for diagnostics)."""
-
-DENOMINATOR_FLOOR = 1e-300
-"""Keeps (*) defined where W_i = qd_i = 0 hold exactly at once (a set of measure zero)."""
 
 
 # --------------------------------------------------------------------------
@@ -94,14 +91,6 @@ def homotopy_hamiltonian(problem: Problem, x, u, lam, a):
     return (1 - a) * h_energy + a * h_power
 
 
-def _quadratic_coefficients(h, u):
-    """W = dH/du at u = 0 and c = (1/2) d^2H/du^2 (H separable and quadratic in u, eq. 26)."""
-    hu = ca.gradient(h, u)
-    w = ca.substitute(hu, u, ca.DM.zeros(3))
-    c = ca.vertcat(*[ca.jacobian(hu[i], u[i]) / 2 for i in range(3)])
-    return w, c
-
-
 @functools.lru_cache(maxsize=None)
 def clip_law_functions(problem: Problem) -> ClipLawFunctions:
     """The functions of the clip-law BVP for the energy or power problem (cached per problem)."""
@@ -110,8 +99,8 @@ def clip_law_functions(problem: Problem) -> ClipLawFunctions:
     x, lam = y[:NX], y[NX : 2 * NX]
     us = ca.SX.sym("us", 3)
     h_fixed_u = homotopy_hamiltonian(problem, x, us, lam, a)
-    w, c = _quadratic_coefficients(h_fixed_u, us)
-    u = -w / ca.fmax(ca.fmax(2 * c, ca.fabs(w) / problem.umax), DENOMINATOR_FLOOR)
+    w, c = quadratic_coefficients(h_fixed_u, us)
+    u = clipped_stationary_control(w, c, problem.umax)
     xdot = ca.jacobian(h_fixed_u, lam).T  # f(x, u) = dH/dlambda
     lamdot = -ca.gradient(h_fixed_u, x)  # eq. 21 with u held fixed (envelope theorem)
     quad = ca.vertcat(ca.sumsqr(us), ca.sumsqr(x[3:6] * us))
@@ -132,8 +121,7 @@ def _integrator(problem: Problem, opts: ShootingOptions, grid=None) -> ca.Functi
     p = ca.MX.sym("p", 2)
     dae = {"x": y, "p": p, "ode": p[0] * clip_law_functions(problem).rhs(y, p[1])}
     grid = [1.0] if grid is None else list(grid)
-    options = {"reltol": opts.rtol, "abstol": opts.atol, "max_num_steps": 200000, "disable_internal_warnings": True}
-    return ca.integrator("clip_arc", "cvodes", dae, 0.0, grid, options)
+    return ca.integrator("clip_arc", "cvodes", dae, 0.0, grid, opts.cvodes)
 
 
 # --------------------------------------------------------------------------
@@ -544,3 +532,4 @@ def velocity_zero_crossings(sol: CollocationSolution, margin: int = 2) -> list[d
                 "W changes sign": bool(np.any(np.diff(np.sign(w[near, j])) != 0)),
             })
     return sorted(out, key=lambda r: r["t"])
+
