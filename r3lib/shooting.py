@@ -311,6 +311,11 @@ def _safe_eval(fun: ca.Function, z: np.ndarray) -> np.ndarray | None:
     return out if np.all(np.isfinite(out)) else None
 
 
+def _positive_lengths(where: slice):
+    """A damped_newton ``admissible`` test: the interval lengths z[where] are all positive."""
+    return lambda z: bool(np.all(z[where] > 0))
+
+
 def _at_noise_floor(history: list[NewtonRecord], norm: float, options: NewtonOptions) -> bool:
     """The last step was a full one, and the correction is tiny but no longer contracting."""
     if not history or history[-1].damping != 1.0:
@@ -319,10 +324,13 @@ def _at_noise_floor(history: list[NewtonRecord], norm: float, options: NewtonOpt
 
 
 def damped_newton(residual: ca.Function, z0: np.ndarray, floors: np.ndarray,
-                  options: NewtonOptions = NewtonOptions()) -> tuple[np.ndarray, list[NewtonRecord]]:
+                  options: NewtonOptions = NewtonOptions(),
+                  admissible=None) -> tuple[np.ndarray, list[NewtonRecord]]:
     """Solve F(z) = 0 by Newton's method damped with the natural monotonicity test
     ||J(z_k)^-1 F(z_k + l dz)|| <= (1 - l/4) ||dz|| (Deuflhard); scaled norms.
 
+    ``admissible(z) -> bool`` (optional) rejects trial points before F is evaluated
+    there (e.g. negative interval lengths); they count as failed evaluations.
     Raises ConvergenceError with the iteration history when it fails.
     """
     jac = residual.jacobian()
@@ -346,7 +354,7 @@ def damped_newton(residual: ca.Function, z0: np.ndarray, floors: np.ndarray,
         damping = min(1.0, 2 * damping)
         while True:
             trial = z + damping * dz
-            f_trial = _safe_eval(residual, trial)
+            f_trial = _safe_eval(residual, trial) if admissible is None or admissible(trial) else None
             if f_trial is not None:
                 dz_bar = -sla.lu_solve(lu, f_trial)
                 if np.max(np.abs(dz_bar) / scale) <= (1 - damping / 4) * norm or norm < 1e3 * options.step_tol:
@@ -673,7 +681,7 @@ def shoot(problem: Problem, structure: Structure, guess, nodes: int = 15,
     z0 = np.asarray(guess, dtype=float) if isinstance(guess, np.ndarray) else initial_guess(problem, layout, guess)
     if z0.shape != (layout.size,):
         raise ValueError(f"guess z must have {layout.size} entries for this layout, got {z0.shape}")
-    z, history = damped_newton(residual, z0, layout.floors(), options)
+    z, history = damped_newton(residual, z0, layout.floors(), options, _positive_lengths(layout.lengths))
     seconds = time.perf_counter() - start
     return _finish(problem, layout, z, history, seconds, check)
 
@@ -756,7 +764,8 @@ def solve_switching_times(problem: Problem, structure: Structure, options: Newto
     _check_supported(problem, structure)
     residual, end = _cross_check_residual(problem, structure)
     lengths0 = np.diff([0.0] + structure.switching_times + [structure.tf])
-    lengths, history = damped_newton(residual, lengths0, np.full(len(lengths0), 1e-4), options)
+    lengths, history = damped_newton(residual, lengths0, np.full(len(lengths0), 1e-4), options,
+                                     _positive_lengths(slice(None)))
     if np.any(lengths <= 0):
         raise StructureError(f"the cross-check gives a non-positive interval length: {lengths}")
     zz = np.array(end(lengths)).ravel()
