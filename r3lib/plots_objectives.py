@@ -107,3 +107,31 @@ def tradeoff_figure(points: Sequence[TradeoffPoint], t_min: float, qd_max: Seque
     ax_v.set_ylabel("peak velocity / bound")
     ax_v.legend(fontsize=8)
     return fig
+
+
+def crossings_figure(sol, crossings: Sequence[float], joint: int = 2, half_width: float = 1.5e-3) -> Figure:
+    """u_j, qd_j and W_j / qd_j^2 of a J3 collocation solution around its zeros of qd_j.
+
+    One column per crossing time (``crossings``), the grid points as markers: where
+    W_j / qd_j^2 stays finite the stationary control -W_j / (2 qd_j^2) passes the
+    zero smoothly, where it blows up u_j sits on its bound (the plot clips the ratio at +-40).
+    """
+    if len(crossings) == 0 or not half_width > 0:
+        raise ValueError("need at least one crossing time and a positive half width")
+    w = sol.switching_functions()[:, joint]
+    qd = sol.x[:, 3 + joint]
+    fig = Figure(figsize=(4.2 * len(crossings), 6.4), layout="constrained")
+    axes = fig.subplots(3, len(crossings), sharex="col", squeeze=False)
+    labels = (f"$u_{joint + 1}$ [V]", rf"$\dot q_{joint + 1}$ [rad/s]", rf"$W_{joint + 1} / \dot q_{joint + 1}^2$")
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = np.clip(w / qd**2, -40.0, 40.0)
+    for col, t_c in enumerate(crossings):
+        near = np.abs(sol.t - t_c) <= half_width
+        for row, (values, label) in enumerate(zip((sol.u[:, joint], qd, ratio), labels)):
+            ax = axes[row, col]
+            ax.plot(1e3 * (sol.t[near] - t_c), values[near], ".-", markersize=2.5, linewidth=0.8, gid=f"{row}-{col}")
+            ax.axhline(0.0, color="grey", linewidth=0.5)
+            ax.set_ylabel(label)
+        axes[0, col].set_title(f"zero of $\\dot q_{joint + 1}$ at t = {t_c:.5f} s")
+        axes[-1, col].set_xlabel(r"$(t - t_c)$ [ms]")
+    return fig

@@ -533,3 +533,42 @@ def velocity_zero_crossings(sol: CollocationSolution, margin: int = 2) -> list[d
             })
     return sorted(out, key=lambda r: r["t"])
 
+
+@functools.lru_cache(maxsize=None)
+def _switching_rate_sensitivity(problem: Problem) -> ca.Function:
+    """(x, lambda, u) -> G with G_j = d(dW_j/dt)/du_j along the canonical equations (eqs. 13, 21, 24)."""
+    x, lam, u = ca.SX.sym("x", NX), ca.SX.sym("lam", NX), ca.SX.sym("u", 3)
+    h = hamiltonian_free_expr(problem, x, u, lam)
+    w, _ = quadratic_coefficients(h, u)
+    y = ca.vertcat(x, lam)
+    w_dot = ca.mtimes(ca.jacobian(w, y), ca.vertcat(ca.jacobian(h, lam).T, -ca.gradient(h, x)))
+    return ca.Function("G", [x, lam, u], [ca.vertcat(*[ca.jacobian(w_dot[j], u[j]) for j in range(3)])])
+
+
+def crossing_exponent(sol: CollocationSolution, t_c: float, joint: int, half_width: float = 2e-3) -> dict:
+    """How the J3 canonical equations behave at a zero t_c of qd_j crossed on a stationary arc.
+
+    With u_j = -W_j / (2 qd_j^2) (eq. 26), a perturbation of W_j alone obeys, to first
+    order, dW_j' = -(G_j / (2 qd_j^2)) dW_j with G_j = d(W_j')/du_j.  Near t_c the
+    collocation solution gives G_j ~ g qd_j and qd_j ~ alpha (t - t_c) (least squares over
+    the grid points with |t - t_c| <= half_width, where u_j must stay below u_max), hence
+    dW_j ~ |t - t_c|^k with k = -g / (2 alpha): for k > 0 perturbations die out towards
+    t_c and grow away from it, i.e. t_c is a singular point of the canonical equations
+    that maps a whole family of neighbouring solutions onto one (and fans out after it).
+    Returns alpha, g, k and the number of points used.
+    """
+    p = sol.problem
+    if p.objective != "power" or joint not in (0, 1, 2) or not half_width > 0:
+        raise ValueError("crossing_exponent needs a J3 collocation solution, joint 0-2 and half_width > 0")
+    near = np.abs(sol.t - t_c) <= half_width
+    if np.any(np.abs(sol.u[near, joint]) >= p.umax * (1 - 1e-3)):
+        raise ValueError(f"u_{joint + 1} reaches its bound within {half_width} s of t = {t_c}: qd_{joint + 1} "
+                         "crosses zero on a saturated arc there, where the control law is not singular")
+    if near.sum() < 4:
+        raise ValueError(f"fewer than 4 grid points within {half_width} s of t = {t_c}")
+    fun = _switching_rate_sensitivity(p)
+    g_values = np.array(fun.map(int(near.sum()))(sol.x[near, :NX].T, sol.costate[near, :NX].T, sol.u[near].T))[joint]
+    qd = sol.x[near, 3 + joint]
+    alpha = float(np.polyfit(sol.t[near] - t_c, qd, 1)[0])
+    g = float(np.dot(g_values, qd) / np.dot(qd, qd))
+    return {"alpha": alpha, "g": g, "exponent": -g / (2 * alpha), "points": int(near.sum())}

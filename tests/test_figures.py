@@ -145,3 +145,20 @@ def test_figure6_has_snapshots_and_comparison_panels(robot):
     for ax in (left, right):
         labels = {text.get_gid(): text for text in ax.texts}
         assert np.allclose(labels["label_B"].get_position_3d(), robot.tip_position(QF) + [0, 0, 0.08])
+
+
+def test_crossings_figure_has_one_column_per_crossing():
+    from types import SimpleNamespace
+
+    from r3lib.plots_objectives import crossings_figure
+
+    t = np.linspace(0.0, 1.0, 201)
+    qd = t - 0.5
+    sol = SimpleNamespace(t=t, x=np.column_stack([np.zeros((201, 5)), qd, np.zeros(201)]),
+                          u=np.zeros((201, 3)) + 5.0, switching_functions=lambda: np.outer(-10 * qd**2, np.ones(3)))
+    fig = crossings_figure(sol, [0.5, 0.7], half_width=0.1)
+    assert len(fig.axes) == 6
+    ratio = fig.axes[4].get_lines()[0].get_ydata()  # row 3, column 1 (axes are row-major)
+    assert np.allclose(ratio[np.isfinite(ratio)], -10.0)
+    with pytest.raises(ValueError):
+        crossings_figure(sol, [])

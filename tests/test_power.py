@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from r3lib import power
-from r3lib.collocation import refine
+from r3lib.collocation import refine, solve_collocation
 from r3lib.energy import ShootingOptions, read_saturation_structure, shoot
 from r3lib.errors import StructureError
 from r3lib.problem import Problem
@@ -132,3 +132,18 @@ def test_velocity_zero_crossings_of_the_minimum_power_motion(power_collocation):
     joint3 = [r for r in rows if r["joint"] == 3]
     assert len(joint2) == 1 and joint2[0]["max |u|"] == pytest.approx(7.5) and joint2[0]["t"] < 0.1
     assert len(joint3) >= 2 and all(0.47 < r["t"] < TF and r["max |W|"] < 1e-2 for r in joint3)
+
+
+def test_second_zero_of_qd3_is_a_singular_point_of_the_canonical_equations(power_collocation):
+    """At the second zero of qd3 (u3 ~ 5 V, stationary) a perturbation of W3 behaves like
+    |t - t_c|^k with k ~ 8.6, on 1281 points and on a grid refined near tf alike; at the
+    first zero u3 is saturated and the analysis refuses."""
+    sol = power_collocation[1281]
+    first, second = [r for r in power.velocity_zero_crossings(sol) if r["joint"] == 3][:2]
+    coarse = power.crossing_exponent(sol, second["t"], 2)
+    refined = solve_collocation(sol.problem, power.node_times(TF, 400, 0.46, 2000) / TF, guess=sol)
+    fine = power.crossing_exponent(refined, second["t"], 2)
+    assert coarse["alpha"] > 0 and 8.0 < coarse["exponent"] < 9.0
+    assert fine["exponent"] == pytest.approx(coarse["exponent"], abs=0.05) and fine["points"] > 5 * coarse["points"]
+    with pytest.raises(ValueError, match="saturated arc"):
+        power.crossing_exponent(sol, first["t"], 2)
