@@ -40,6 +40,7 @@ from __future__ import annotations
 
 import functools
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import casadi as ca
@@ -311,7 +312,7 @@ def _safe_eval(fun: ca.Function, z: np.ndarray) -> np.ndarray | None:
     return out if np.all(np.isfinite(out)) else None
 
 
-def _positive_lengths(where: slice):
+def _positive_lengths(where: slice) -> Callable[[np.ndarray], bool]:
     """A damped_newton ``admissible`` test: the interval lengths z[where] are all positive."""
     return lambda z: bool(np.all(z[where] > 0))
 
@@ -325,7 +326,7 @@ def _at_noise_floor(history: list[NewtonRecord], norm: float, options: NewtonOpt
 
 def damped_newton(residual: ca.Function, z0: np.ndarray, floors: np.ndarray,
                   options: NewtonOptions = NewtonOptions(),
-                  admissible=None) -> tuple[np.ndarray, list[NewtonRecord]]:
+                  admissible: Callable[[np.ndarray], bool] | None = None) -> tuple[np.ndarray, list[NewtonRecord]]:
     """Solve F(z) = 0 by Newton's method damped with the natural monotonicity test
     ||J(z_k)^-1 F(z_k + l dz)|| <= (1 - l/4) ||dz|| (Deuflhard); scaled norms.
 
