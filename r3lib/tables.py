@@ -7,8 +7,16 @@ from IPython.display import Markdown
 from tabulate import tabulate
 
 
+def _escaped(cell):
+    """A text cell with its pipes escaped (a bare '|' would split the markdown cell); other cells as given."""
+    return cell.replace("|", r"\|") if isinstance(cell, str) else cell
+
+
 def table(rows, headers, floatfmt: str = "g") -> Markdown:
-    """A GitHub-style markdown table of ``rows`` under ``headers`` (cells kept as given, no number parsing)."""
+    """A GitHub-style markdown table of ``rows`` under ``headers`` (cells kept as given, no number
+    parsing; '|' in a text cell, as in 'max |W|', is escaped)."""
+    rows = [[_escaped(c) for c in row] for row in rows]
+    headers = [_escaped(h) for h in headers]
     return Markdown(tabulate(rows, headers=headers, tablefmt="github", floatfmt=floatfmt, disable_numparse=True))
 
 

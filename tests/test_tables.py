@@ -12,3 +12,9 @@ def test_magnitude_bounds_small_numbers():
     assert magnitude(0.0) == "0"
     assert magnitude(3.2e-13) == "< 1e-12"
     assert magnitude(-4e-9) == "< 1e-8"
+
+
+def test_table_escapes_pipes_in_text_cells():
+    md = table([("max |x|", 0.5)], ["a|b", "value"]).data
+    assert r"max \|x\|" in md and r"a\|b" in md
+    assert md.splitlines()[2].count("|") - md.splitlines()[2].count(r"\|") == 3  # two columns, three separators
