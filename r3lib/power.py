@@ -46,7 +46,7 @@ from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
 
 from .collocation import CollocationSolution
-from .conditions import NX, NY, clipped_stationary_control, hamiltonian_free_expr, quadratic_coefficients
+from .conditions import NX, NY, arc_functions, clipped_stationary_control, hamiltonian_free_expr, quadratic_coefficients
 from .energy import INTEGRAL_OBJECTIVES, DenseOutput, Layout, ShootingOptions, _BVP, _newton, _state_bound_checks
 from .errors import ConvergenceError, StructureError
 from .problem import Problem
@@ -534,41 +534,44 @@ def velocity_zero_crossings(sol: CollocationSolution, margin: int = 2) -> list[d
     return sorted(out, key=lambda r: r["t"])
 
 
-@functools.lru_cache(maxsize=None)
-def _switching_rate_sensitivity(problem: Problem) -> ca.Function:
-    """(x, lambda, u) -> G with G_j = d(dW_j/dt)/du_j along the canonical equations (eqs. 13, 21, 24)."""
-    x, lam, u = ca.SX.sym("x", NX), ca.SX.sym("lam", NX), ca.SX.sym("u", 3)
-    h = hamiltonian_free_expr(problem, x, u, lam)
-    w, _ = quadratic_coefficients(h, u)
-    y = ca.vertcat(x, lam)
-    w_dot = ca.mtimes(ca.jacobian(w, y), ca.vertcat(ca.jacobian(h, lam).T, -ca.gradient(h, x)))
-    return ca.Function("G", [x, lam, u], [ca.vertcat(*[ca.jacobian(w_dot[j], u[j]) for j in range(3)])])
+
+def _law_at(sol: CollocationSolution, t: float, joint: int, window: float) -> tuple[str, str, str]:
+    """The control law at t read off the collocation (bang+- where |u_i| is at u_max, else stationary);
+    refuses a ``joint`` that reaches its bound within ``window`` of t."""
+    bound = sol.problem.umax * (1 - 1e-3)
+    if np.any(np.abs(sol.u[np.abs(sol.t - t) <= window, joint]) >= bound):
+        raise ValueError(f"u_{joint + 1} reaches its bound within {window} s of t = {t}: qd_{joint + 1} crosses "
+                         "zero on a saturated arc there, where the control law is not singular")
+    u = sol.control(np.array([t]))[0]
+    saturated = np.abs(u) >= bound
+    return tuple(("bang+" if u[i] > 0 else "bang-") if saturated[i] else "stationary" for i in range(3))
 
 
-def crossing_exponent(sol: CollocationSolution, t_c: float, joint: int, half_width: float = 2e-3) -> dict:
-    """How the J3 canonical equations behave at a zero t_c of qd_j crossed on a stationary arc.
+def singular_point_exponents(sol: CollocationSolution, t_c: float, joint: int,
+                             offsets=(2.5e-4, 5e-4, 1e-3, 2e-3)) -> list[dict]:
+    """Frobenius exponents of the J3 canonical equations at a zero t_c of qd_j crossed on a stationary arc.
 
-    With u_j = -W_j / (2 qd_j^2) (eq. 26), a perturbation of W_j alone obeys, to first
-    order, dW_j' = -(G_j / (2 qd_j^2)) dW_j with G_j = d(W_j')/du_j.  Near t_c the
-    collocation solution gives G_j ~ g qd_j and qd_j ~ alpha (t - t_c) (least squares over
-    the grid points with |t - t_c| <= half_width, where u_j must stay below u_max), hence
-    dW_j ~ |t - t_c|^k with k = -g / (2 alpha): for k > 0 perturbations die out towards
-    t_c and grow away from it, i.e. t_c is a singular point of the canonical equations
-    that maps a whole family of neighbouring solutions onto one (and fans out after it).
-    Returns alpha, g, k and the number of points used.
+    With u_j = -W_j / (2 qd_j^2) (eq. 26) the Jacobian A = dF/dy of the canonical
+    equations (eqs. 13, 21) grows like R / (t - t_c) near t_c.  The eigenvalues k of
+    the residue R are the exponents of the local solutions |t - t_c|^k of the
+    linearized equations: a pair +-k for this Hamiltonian system, the others zero.
+    (t - t_c) A(y(t)) on the collocation solution at t = t_c +- offset estimates R; returns,
+    for each offset and side, the two eigenvalues of largest modulus and the largest
+    modulus of the other ten.
     """
-    p = sol.problem
-    if p.objective != "power" or joint not in (0, 1, 2) or not half_width > 0:
-        raise ValueError("crossing_exponent needs a J3 collocation solution, joint 0-2 and half_width > 0")
-    near = np.abs(sol.t - t_c) <= half_width
-    if np.any(np.abs(sol.u[near, joint]) >= p.umax * (1 - 1e-3)):
-        raise ValueError(f"u_{joint + 1} reaches its bound within {half_width} s of t = {t_c}: qd_{joint + 1} "
-                         "crosses zero on a saturated arc there, where the control law is not singular")
-    if near.sum() < 4:
-        raise ValueError(f"fewer than 4 grid points within {half_width} s of t = {t_c}")
-    fun = _switching_rate_sensitivity(p)
-    g_values = np.array(fun.map(int(near.sum()))(sol.x[near, :NX].T, sol.costate[near, :NX].T, sol.u[near].T))[joint]
-    qd = sol.x[near, 3 + joint]
-    alpha = float(np.polyfit(sol.t[near] - t_c, qd, 1)[0])
-    g = float(np.dot(g_values, qd) / np.dot(qd, qd))
-    return {"alpha": alpha, "g": g, "exponent": -g / (2 * alpha), "points": int(near.sum())}
+    if sol.problem.objective != "power" or joint not in (0, 1, 2):
+        raise ValueError("singular_point_exponents needs a J3 collocation solution and joint 0-2")
+    fun = arc_functions(sol.problem, _law_at(sol, t_c, joint, max(offsets))).rhs
+    y = ca.SX.sym("y", NY)
+    jac = ca.Function("A", [y], [ca.jacobian(fun(y)[: 2 * NX], y[: 2 * NX])])
+    out = []
+    for offset in offsets:
+        for side in (-1, 1):
+            t = t_c + side * offset
+            lam = [np.interp(t, sol.t, sol.costate[:, i]) for i in range(NX)]
+            y_t = np.concatenate([sol.state(np.array([t]))[0, :NX], lam, [0.0, 0.0]])
+            ev = np.linalg.eigvals((t - t_c) * np.array(jac(y_t)))
+            ev = ev[np.argsort(-np.abs(ev))]
+            out.append({"offset": offset, "side": side, "exponents": tuple(sorted(float(v.real) for v in ev[:2])),
+                        "rest": float(np.abs(ev[2:]).max())})
+    return out

@@ -134,16 +134,18 @@ def test_velocity_zero_crossings_of_the_minimum_power_motion(power_collocation):
     assert len(joint3) >= 2 and all(0.47 < r["t"] < TF and r["max |W|"] < 1e-2 for r in joint3)
 
 
+
 def test_second_zero_of_qd3_is_a_singular_point_of_the_canonical_equations(power_collocation):
-    """At the second zero of qd3 (u3 ~ 5 V, stationary) a perturbation of W3 behaves like
-    |t - t_c|^k with k ~ 8.6, on 1281 points and on a grid refined near tf alike; at the
-    first zero u3 is saturated and the analysis refuses."""
+    """At the second zero of qd3 (u3 ~ 5 V, stationary) the linearized canonical equations have
+    a residue with exponents +-k, k ~ 4.4, and ten near-zero ones, on 1281 points and on a grid
+    refined near tf alike; at the first zero u3 is saturated and the analysis refuses."""
     sol = power_collocation[1281]
     first, second = [r for r in power.velocity_zero_crossings(sol) if r["joint"] == 3][:2]
-    coarse = power.crossing_exponent(sol, second["t"], 2)
     refined = solve_collocation(sol.problem, power.node_times(TF, 400, 0.46, 2000) / TF, guess=sol)
-    fine = power.crossing_exponent(refined, second["t"], 2)
-    assert coarse["alpha"] > 0 and 8.0 < coarse["exponent"] < 9.0
-    assert fine["exponent"] == pytest.approx(coarse["exponent"], abs=0.05) and fine["points"] > 5 * coarse["points"]
+    for s in (sol, refined):
+        rows = [r for r in power.singular_point_exponents(s, second["t"], 2) if r["offset"] in (1e-3, 2e-3)]
+        for r in rows:
+            low, high = r["exponents"]
+            assert 4.0 < high < 4.8 and low == pytest.approx(-high, rel=1e-3) and r["rest"] < 1e-2
     with pytest.raises(ValueError, match="saturated arc"):
-        power.crossing_exponent(sol, first["t"], 2)
+        power.singular_point_exponents(sol, first["t"], 2)
