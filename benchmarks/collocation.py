@@ -15,6 +15,7 @@ from __future__ import annotations
 import time
 
 from r3lib import collocation as col
+from r3lib.collocation import dircol, transcription
 from r3lib import paper
 from r3lib.problem import Problem
 
@@ -48,14 +49,14 @@ def table(sols: list[col.CollocationSolution]) -> None:
 
 
 def build_times(compiled: bool) -> list[float]:
-    col._robot_transcription.cache_clear()
-    return [col._robot_transcription("time", tuple(col.normalized_grid(n)), 1e-10, 3000, compiled).build_seconds
+    dircol.robot_transcription.cache_clear()
+    return [dircol.robot_transcription("time", tuple(transcription.normalized_grid(n)), 1e-10, 3000, compiled).build_seconds
             for n in col.PAPER_GRIDS]
 
 
 def main() -> None:
     t0 = time.perf_counter()
-    col._robot_interval_functions("time", True)
+    dircol.robot_interval_functions("time", True)
     print(f"compiled interval functions ready (from the disk cache or gcc) in {time.perf_counter() - t0:.2f} s")
     for compiled in (True, False):
         first, best, sols = best_chain(compiled)

@@ -13,7 +13,7 @@ import json
 import sys
 from collections.abc import Callable
 
-from . import collocation, objectives, pipeline
+from . import collocation, hybrid
 from .errors import ConvergenceError
 from .problem import OBJECTIVES, PAPER_Q0, PAPER_QF, Problem
 
@@ -73,7 +73,7 @@ def run_collocation(problem: Problem, args: argparse.Namespace) -> dict:
 
 def run_hybrid(problem: Problem, args: argparse.Namespace) -> dict:
     """Collocation on ``args.grids``, switching structure, multiple shooting (sec. 3.4, issue 4)."""
-    result = pipeline.hybrid(problem, args.grids)
+    result = hybrid.hybrid(problem, args.grids)
     for sol in result.collocation:
         _progress(sol.stats)
     shot = result.shooting
@@ -151,11 +151,13 @@ def _write_json(result: dict, target: str) -> None:
 def run_table3(args: argparse.Namespace) -> int:
     """``table3``: solve the four motions of Table 3 and print them next to the paper's (issue 5)."""
     try:
-        rows = objectives.table3(objectives.table3_motions())
+        from .studies import table3  # imported here: solve needs none of it
+
+        rows = table3.table3(table3.table3_motions())
     except ConvergenceError as err:
         print(f"error: {err}", file=sys.stderr)
         return 1
-    print(objectives.format_table3(rows), file=sys.stderr if args.json == "-" else sys.stdout)
+    print(table3.format_table3(rows), file=sys.stderr if args.json == "-" else sys.stdout)
     if args.json is not None:
         _write_json({"table3": [row.as_dict() for row in rows]}, args.json)
     return 0

@@ -12,8 +12,8 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from . import robot as rb
-from .model import Robot
+from .model import body_data as rb
+from .model.robot import Robot, integrand
 
 OBJECTIVES = {
     "time": "J1 = tf (eq. 6), free final time",
@@ -110,6 +110,10 @@ class Problem:
     def with_(self, **changes) -> "Problem":
         """A copy with some fields changed (validated again)."""
         return replace(self, **changes)
+
+    def running_cost(self, qd, u):
+        """The integrand x7' of eq. 14 for this problem's objective (CasADi or numpy)."""
+        return integrand(self.objective, qd, u)
 
     @property
     def x0(self) -> np.ndarray:

@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from r3lib import collocation as col
+from r3lib.collocation import codegen, dircol, solve, transcription
 from r3lib import paper
 from r3lib.errors import ConvergenceError
 from r3lib.problem import Problem
@@ -37,7 +38,17 @@ def test_table1_nlp_dimensions(chain, row):
     stats = chain[row].stats
     assert (stats.grid, stats.ny, stats.nleq) == (ngrid, ny, nleq)
     assert stats.status == "Solve_Succeeded"
-    assert 0 < stats.nzjac < 100
+
+
+@pytest.mark.parametrize("row", range(5))
+def test_table1_nzjac_against_the_dense_block_count(chain, row):
+    """NZJAC: counting every entry of the 7 x 21 interval blocks reproduces the paper's column to
+    within 2.5 % of its value (33.3 -> 32.5 on 7 points, exact from 47 points on); our structural
+    count (zeros inside the blocks left out) lies between 70 % and 75 % of that."""
+    ngrid, ny, nleq, _, nzjac, *_ = paper.TABLE1_COLLOCATION[row]
+    dense = 100 * col.dense_block_nonzeros(ngrid) / (ny * nleq)
+    assert dense == pytest.approx(nzjac, rel=0.025)
+    assert 0.70 * dense < chain[row].stats.nzjac < 0.75 * dense
 
 
 def test_seven_point_row_is_a_better_nlp_point_than_the_paper(chain):
@@ -71,7 +82,7 @@ def test_interpolation_reproduces_grid_values_and_collocation(chain):
     t = sol.t_mid
     derivative = (sol.state(t + h) - sol.state(t - h)) / (2 * h)
     ode = sol.problem.robot.ode("time")
-    f_mid = col.evaluate_ode(ode, sol.state(t), sol.control(t))
+    f_mid = solve.evaluate_ode(ode, sol.state(t), sol.control(t))
     assert np.abs(derivative - f_mid).max() < 1e-5  # the collocation condition, up to the difference quotient
 
 
@@ -123,10 +134,10 @@ def lq_errors(n: int) -> dict[str, float]:
     x, u = ca.SX.sym("x", 2), ca.SX.sym("u")
     ode = ca.Function("lq", [x, u], [ca.vertcat(u, x[0] ** 2 + u**2)])
     tau = np.linspace(0, 1, n)
-    tr = col.transcribe(ode, tau, free_tf=False, fixed_start=(0, 1), fixed_end=(0,), mayer_state=1)
+    tr = transcription.transcribe(ode, tau, free_tf=False, fixed_start=(0, 1), fixed_end=(0,), mayer_state=1)
     inf = np.full(tr.nz, np.inf)
-    raw = col.solve_transcription(tr, np.zeros((n, 2)), np.zeros((n, 1)), 1.0, -inf, inf, [1, 0], [0, 0])
-    lam, lam_mid = col.costate_estimates(raw.defect_multipliers)
+    raw = solve.solve_transcription(tr, np.zeros((n, 2)), np.zeros((n, 1)), 1.0, -inf, inf, [1, 0], [0, 0])
+    lam, lam_mid = solve.costate_estimates(raw.defect_multipliers)
     tm = (tau[:-1] + tau[1:]) / 2
     return {
         "J": abs(raw.objective - 1 / np.tanh(1)),
@@ -213,7 +224,7 @@ def test_bad_arguments():
 
 def test_nonuniform_grid_and_paper_guess():
     tau = np.array([0.0, 0.1, 0.3, 0.6, 0.8, 1.0])
-    x, u = col.paper_guess(Problem.paper("time"), tau)
+    x, u = dircol.paper_guess(Problem.paper("time"), tau)
     assert np.allclose(x[:, :3], np.outer(1 - tau, (0, -1.5, 0)) + np.outer(tau, (1, -1.95, 1)))
     assert np.all(x[:, 3:] == 0) and np.all(u == 0)
     sol = col.solve_collocation(Problem.paper("time"), tau, compiled=False)
@@ -222,9 +233,9 @@ def test_nonuniform_grid_and_paper_guess():
 
 # ---------------------------------------------------------------- compiled code, figures, Remark 4
 def test_without_a_compiler_the_functions_are_kept(monkeypatch):
-    funs = list(col.interval_functions(col.robot_ode("time")))
-    monkeypatch.setattr(col.shutil, "which", lambda name: None)
-    assert col.compile_functions(funs) == funs
+    funs = list(transcription.interval_functions(dircol.robot_ode("time")))
+    monkeypatch.setattr(codegen.shutil, "which", lambda name: None)
+    assert codegen.compile_functions(funs) == funs
 
 
 def test_controls_oscillate_on_constrained_arcs(chain):
@@ -236,7 +247,7 @@ def test_controls_oscillate_on_constrained_arcs(chain):
 
 
 def test_figures(chain):
-    from r3lib import plots_collocation as plots
+    from r3lib.plots import collocation as plots
 
     sol = chain[-1]
     fig = plots.solution_figure(sol)

@@ -1,8 +1,9 @@
-"""Tests of the necessary conditions (paper sec. 3.1, eqs. 16-26) in r3lib.conditions."""
+"""Tests of the necessary conditions (paper sec. 3.1, eqs. 16-26) in r3lib.indirect.conditions."""
 import numpy as np
 import pytest
 
-from r3lib import conditions as cond
+from r3lib.indirect import conditions as cond
+from r3lib.indirect import symbolic
 from r3lib.model import drive_matrix
 from r3lib.problem import Problem
 
@@ -179,7 +180,7 @@ def test_bad_input_raises():
 
 
 def test_junction_conditions_text_names_every_event():
-    events = [e for e, _ in cond.junction_conditions_text()]
+    events = [e for e, _ in symbolic.junction_conditions_text()]
     assert any("entry" in e for e in events) and any("exit" in e for e in events) and any("switch" in e for e in events)
 
 
@@ -238,6 +239,6 @@ def test_switch_continuity_is_the_saturation():
 
 
 def test_regular_junction_conditions_text_names_every_event():
-    events = [e for e, _ in cond.regular_junction_conditions_text()]
+    events = [e for e, _ in symbolic.regular_junction_conditions_text()]
     assert any("entry" in e for e in events) and any("exit" in e for e in events)
     assert any("u_max" in e for e in events)

@@ -6,10 +6,9 @@ import pytest
 from r3lib import paper
 from r3lib.collocation import solve_collocation
 from r3lib.errors import StructureError
-from r3lib.pipeline import tradeoff_shooting
 from r3lib.problem import Problem
-from r3lib.shooting import VERIFICATION_TOLERANCES, make_layout
-from r3lib.structure import Arc, Structure
+from r3lib.indirect import VERIFICATION_TOLERANCES, Arc, Structure, make_layout
+from r3lib.studies.tradeoff import tradeoff_shooting
 
 TMIN = paper.TABLE1_SHOOTING["tf"]
 FACTORS = (1.005, 1.05)  # tf / t_min: qd1 and qd2 on their bounds; no bound active

@@ -1,4 +1,4 @@
-"""Tests of the robot drawings (r3lib.figures): what is drawn equals the model's kinematics."""
+"""Tests of the robot drawings (r3lib.plots.robot): what is drawn equals the model's kinematics."""
 import matplotlib
 
 matplotlib.use("Agg")
@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from r3lib import Robot
-from r3lib import figures
+from r3lib.plots import robot as figures
 
 Q0, QF = (0.0, -1.5, 0.0), (1.0, -1.95, 1.0)  # paper eq. 27
 
@@ -150,7 +150,7 @@ def test_figure6_has_snapshots_and_comparison_panels(robot):
 def test_crossings_figure_has_one_column_per_crossing():
     from types import SimpleNamespace
 
-    from r3lib.plots_objectives import crossings_figure
+    from r3lib.plots.objectives import crossings_figure
 
     t = np.linspace(0.0, 1.0, 201)
     qd = t - 0.5

@@ -1,13 +1,14 @@
-"""Tests of r3lib.objectives (Table 3, cross integrals, trade-off) and r3lib.plots_objectives."""
+"""Tests of r3lib.studies (Table 3, cross integrals, trade-off) and r3lib.plots.objectives."""
 from __future__ import annotations
 
 import numpy as np
 import pytest
 from matplotlib.figure import Figure
 
-from r3lib import objectives as ob
+from r3lib.studies import table3 as ob
+from r3lib.studies import tradeoff
 from r3lib import paper
-from r3lib import plots_objectives as po
+from r3lib.plots import objectives as po
 from r3lib.problem import Problem
 
 
@@ -95,14 +96,14 @@ def test_table3_assembly(fake_motions):
 
 
 def test_tradeoff_energy_falls_with_tf():
-    pts = ob.tradeoff([0.56, 0.53])
+    pts = tradeoff.tradeoff([0.56, 0.53])
     assert [p.tf for p in pts] == [0.53, 0.56]
     assert pts[0].energy > pts[1].energy
     assert all(p.method == "hybrid" for p in pts)
     assert pts[0].energy == pytest.approx(ob.solve_integral_motion(ob.ROWS[2]).integrals["energy"], rel=1e-9)
     assert all(np.all(np.array(p.peak_velocity) < np.array([3.0, 1.5, 5.2])) for p in pts)
     with pytest.raises(ValueError):
-        ob.tradeoff([])
+        tradeoff.tradeoff([])
 
 
 def test_figure5_panels_and_styles(fake_motions):
@@ -126,7 +127,7 @@ def test_figure6_and_tradeoff_figures(fake_motions):
     assert isinstance(snap, Figure) and isinstance(paths, Figure)
     gids = [ln.get_gid() for ax in paths.get_axes() for ln in ax.get_lines()]
     assert gids.count("tip_path") >= 4
-    pts = [ob.TradeoffPoint(0.5 + 0.01 * k, 30.0 - k, 50.0, (2.0, 1.0, 3.0), (7.5, 3.0, 4.0),
+    pts = [tradeoff.TradeoffPoint(0.5 + 0.01 * k, 30.0 - k, 50.0, (2.0, 1.0, 3.0), (7.5, 3.0, 4.0),
                             "hybrid" if k % 2 else "collocation") for k in range(4)]
     fig = po.tradeoff_figure(pts, 0.495, (3.0, 1.5, 5.2), energy_at_min_time=51.0)
     ax_e, ax_v = fig.get_axes()
@@ -141,3 +142,20 @@ def test_cli_has_a_table3_command():
 
     args = build_parser().parse_args(["table3", "--json", "out.json"])
     assert args.command == "table3" and args.json == "out.json"
+
+
+def test_cli_table3_prints_and_writes_the_rows(fake_motions, monkeypatch, tmp_path, capsys):
+    """``table3`` puts the four motions next to the paper's numbers, on stdout and as JSON."""
+    import json
+
+    from r3lib.cli import main
+
+    monkeypatch.setattr(ob, "table3_motions", lambda: fake_motions)
+    out = tmp_path / "t3.json"
+    assert main(["table3", "--json", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert all(name in printed for name in ob.ROWS) and "0.49518904" in printed  # the paper's tf
+    rows = json.loads(out.read_text())["table3"]
+    assert [r["trajectory"] for r in rows] == list(ob.ROWS)
+    assert rows[0]["tf"] == 0.5 and rows[0]["paper_tf"] == paper.TABLE3[ob.ROWS[0]][0]
+    assert rows[2]["difference_energy"] == pytest.approx(30.0 - paper.TABLE3[ob.ROWS[2]][1])

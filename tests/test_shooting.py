@@ -7,11 +7,10 @@ from scipy.integrate import simpson
 
 from r3lib import paper
 from r3lib.errors import ConvergenceError, StructureError
-from r3lib.pipeline import hybrid
-from r3lib.plots_shooting import figure3
+from r3lib.hybrid import hybrid
+from r3lib.plots.shooting import figure3
 from r3lib.problem import Problem
-from r3lib.shooting import NewtonOptions, make_layout, shoot, solve_switching_times
-from r3lib.structure import Arc, Structure
+from r3lib.indirect import Arc, NewtonOptions, Structure, make_layout, shoot, solve_switching_times
 
 
 @pytest.fixture(scope="module")
@@ -81,7 +80,8 @@ def test_as_dict_is_json(paper_result):
                                   "switching_times", "hamiltonian_max_deviation"}
     assert d["shooting"]["switches"] == 8
     assert {a["kind"] for a in d["structure"]} == {"control-bound", "velocity-bound"}
-    assert d["tf"] == paper_result.tf and set(d["integrals"]) == {"energy", "power"}
+    assert abs(d["tf"] - paper.TABLE1_SHOOTING["tf"]) < 5e-9 and set(d["integrals"]) == {"energy", "power"}
+    assert d["integrals"]["energy"] > 3 * 7.5**2 * d["tf"] * 0.5  # u on its bounds most of the time
 
 
 def test_figure3_has_both_solutions(paper_result):
@@ -101,7 +101,7 @@ def test_other_maneuvers_converge_with_cross_check(q0, qf, load):
     result = hybrid(Problem(q0, qf, load=load))
     assert result.shooting.verification["passed"]
     assert result.cross_check_gap() < 1e-9
-    assert result.tf < result.collocation[-1].tf + 1e-3
+    assert 0.0 < result.collocation[-1].tf - result.tf < 3e-4 * result.tf  # 81 points: 0.9e-4 to 1.8e-4 slower
 
 
 # --------------------------------------------------------------------------

@@ -7,9 +7,9 @@ import pytest
 from r3lib import paper
 from r3lib.collocation import refine
 from r3lib.errors import StructureError
-from r3lib.plots_shooting import figure4
+from r3lib.plots.shooting import figure4
 from r3lib.problem import Problem
-from r3lib.structure import Arc, Structure, read_structure
+from r3lib.indirect import Arc, Structure, read_structure
 
 
 @pytest.fixture(scope="module")
@@ -164,7 +164,7 @@ def test_structure_validation():
 
 
 def test_evidence_figure_marks_arcs_and_events(paper_collocation, paper_structure):
-    from r3lib.plots_shooting import structure_evidence_figure
+    from r3lib.plots.shooting import structure_evidence_figure
 
     fig = structure_evidence_figure(paper_collocation, paper_structure)
     assert len(fig.axes) == 3
@@ -190,7 +190,7 @@ def test_energy_control_saturated_only_at_the_final_point():
 def test_bridging_tolerances_join_a_long_shallow_gap():
     """Five grid points 1e-4 off the bound inside an arc: two arcs by default, one with the
     second-try tolerances of the trade-off (pipeline.BRIDGING_TOLERANCES)."""
-    from r3lib.pipeline import BRIDGING_TOLERANCES
+    from r3lib.studies.tradeoff import BRIDGING_TOLERANCES
 
     def qd2(t):
         v = np.interp(t, [0, 0.1, 0.4, 0.5], [0, -1.5, -1.5, 0])

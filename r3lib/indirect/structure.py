@@ -25,12 +25,17 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .errors import StructureError
+from ..errors import StructureError
 
-ARC_KINDS = ("control-bound", "velocity-bound", "angle-bound", "free")
-"""Kinds of arcs (a joint is on exactly one at any time)."""
+ARC_KINDS = ("control-bound", "velocity-bound", "angle-bound", "free", "clipped")
+"""Kinds of arcs (a joint is on exactly one at any time).  A ``clipped`` arc follows the
+clip law of :mod:`r3lib.indirect.conditions` (the stationary control clipped to the
+bound): its free and saturated parts are not told apart (:mod:`r3lib.indirect.clip_law`)."""
 
-_LAW_OF_KIND = {"control-bound": "bang", "velocity-bound": "velocity", "angle-bound": "angle", "free": "stationary"}
+_LAW_OF_KIND = {"control-bound": "bang", "velocity-bound": "velocity", "angle-bound": "angle", "free": "stationary",
+                "clipped": "clip"}
+
+_UNSIDED = ("free", "clipped")
 
 
 @dataclass(frozen=True)
@@ -54,12 +59,13 @@ class Arc:
             raise ValueError(f"joint must be 1, 2 or 3, got {self.joint!r}")
         if not self.start < self.end:
             raise ValueError(f"an arc needs start < end, got [{self.start}, {self.end}]")
-        if (self.side == 0) != (self.kind == "free") or self.side not in (-1, 0, 1):
-            raise ValueError(f"side must be +-1 for a {self.kind} arc and 0 for a free one, got {self.side!r}")
+        if (self.side == 0) != (self.kind in _UNSIDED) or self.side not in (-1, 0, 1):
+            raise ValueError(f"side must be +-1 for a {self.kind} arc and 0 for a free or clipped one, "
+                             f"got {self.side!r}")
 
     @property
     def law(self) -> str:
-        """The control law of :mod:`r3lib.conditions` on this arc."""
+        """The control law of :mod:`r3lib.indirect.conditions` on this arc."""
         base = _LAW_OF_KIND[self.kind]
         return base if self.side == 0 else base + ("+" if self.side > 0 else "-")
 
@@ -92,6 +98,11 @@ class Structure:
         object.__setattr__(self, "arcs", tuple(sorted(self.arcs, key=lambda a: (a.joint, a.start))))
         for j in (1, 2, 3):
             _check_joint_sequence(self.joint_arcs(j), self.tf)
+
+    @classmethod
+    def clipped(cls, tf: float, objective: str) -> "Structure":
+        """The structure-free structure of J2 or J3: every joint on one clipped arc over [0, tf]."""
+        return cls(tuple(Arc("clipped", j, 0.0, tf, 0) for j in (1, 2, 3)), float(tf), objective)
 
     def joint_arcs(self, joint: int) -> list[Arc]:
         """The arcs of one joint (1..3) in time order."""

@@ -22,7 +22,7 @@ from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator
 from mpl_toolkits.mplot3d import Axes3D  # noqa: F401  (registers the 3d projection)
 
-from .model import Robot
+from ..model import Robot
 
 PEDESTAL_HEIGHT = 0.6
 """Drawn height of the base column below joint 2 [m] (schematic; not model data)."""

@@ -1,4 +1,4 @@
-"""The four motions of the paper's Table 3, their cross integrals and the time-energy trade-off.
+"""The four motions of the paper's Table 3 and their cross integrals (sec. 4, Remarks 5-6).
 
 Table 3 compares (sec. 4, Remarks 5-6):
 
@@ -17,10 +17,8 @@ controls are fixed by its switching structure (bang and boundary controls)
 with SciPy's DOP853 and the numpy model, independently of the CVODES
 quadratures of the shooting code.
 
-:func:`tradeoff` continues the minimum-energy motion in tf from just above
-the minimum time to +20 % (the paper's conclusion: "only about ten percent
-slower").  Solver code here never reads :mod:`r3lib.paper`; only
-:func:`table3` puts the paper's numbers next to ours.
+Solver code here never reads :mod:`r3lib.paper`; only :func:`table3` puts
+the paper's numbers next to ours.
 """
 from __future__ import annotations
 
@@ -29,12 +27,11 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from . import paper
-from .collocation import PAPER_GRIDS, CollocationSolution, refine
-from .energy import ShootingOptions, read_saturation_structure, shoot
-from .pipeline import hybrid, tradeoff_shooting
-from .problem import Problem
-from .robot import Q_MAX, QD_MAX
+from .. import paper
+from ..collocation import PAPER_GRIDS, CollocationSolution, refine
+from ..hybrid import hybrid
+from ..model import Q_MAX, QD_MAX
+from ..problem import Problem
 
 INTEGRAL_TF = 0.53
 """The prescribed final time of the energy and power motions, chosen in sec. 4 [s] (an input, not a result)."""
@@ -109,30 +106,31 @@ def motion_from_collocation(name: str, sol: CollocationSolution) -> Motion:
     )
 
 
-def solve_integral_motion(name: str, grids=PAPER_GRIDS, options: ShootingOptions | None = None) -> Motion:
-    """The hybrid method for J2 or J3: collocation on ``grids``, saturated arcs
-    read off the last solution, multiple shooting (:func:`r3lib.energy.shoot`)."""
+def solve_integral_motion(name: str, grids=PAPER_GRIDS) -> Motion:
+    """The hybrid method for the energy row (:func:`r3lib.hybrid.hybrid`): collocation on
+    ``grids``, the structure read off the last solution, multiple shooting, verification."""
     problem = row_problem(name)
     if problem.objective == "time":
         raise ValueError(f"{name!r} is a minimum-time row: use solve_time_motion")
-    sol = refine(problem, grids)[-1]
-    res = shoot(problem, read_saturation_structure(sol), sol, options)
+    res = hybrid(problem, grids)
+    sh = res.shooting
     return Motion(
-        name, problem, "hybrid", problem.tf, res.integrals, res.t, res.x, res.u,
+        name, problem, "hybrid", problem.tf, dict(sh.integrals), sh.t, sh.x, sh.u,
         {
-            "collocation_objective": sol.objective,
-            "collocation_grid": sol.stats.grid,
-            "switching_times": [float(v) for v in res.switching_times],
-            "newton_iterations": res.newton_iterations,
-            "nodes": res.nodes,
-            "verification": res.verification,
-            "solution": res,
+            "collocation_objective": res.collocation[-1].objective,
+            "collocation_grid": res.collocation[-1].stats.grid,
+            "switching_times": [float(v) for v in sh.switching_times],
+            "newton_iterations": sh.iterations,
+            "nodes": sh.nodes,
+            "verification": sh.verification,
+            "solution": sh,
+            "collocation": res.collocation[-1],
         },
     )
 
 
 def solve_time_motion(name: str, grids=PAPER_GRIDS) -> Motion:
-    """A minimum-time row by the hybrid method (:func:`r3lib.pipeline.hybrid`), with the
+    """A minimum-time row by the hybrid method (:func:`r3lib.hybrid.hybrid`), with the
     integrals recomputed independently by :func:`simulate_switching`."""
     problem = row_problem(name)
     if problem.objective != "time":
@@ -286,39 +284,6 @@ def format_table3(rows: list[Table3Row]) -> str:
 # --------------------------------------------------------------------------
 # The trade-off: minimum energy against tf
 # --------------------------------------------------------------------------
-
-
-@dataclass(frozen=True)
-class TradeoffPoint:
-    """Minimum energy J2 at one tf, the peak |qd_i| and |u_i|, and how it was computed."""
-
-    tf: float
-    energy: float
-    power: float
-    peak_velocity: tuple[float, float, float]
-    peak_control: tuple[float, float, float]
-    method: str  # 'hybrid' (shooting converged and verified) or 'collocation'
-    note: str = ""
-
-
-def tradeoff(tfs, problem: Problem | None = None, **options) -> list[TradeoffPoint]:
-    """Minimum energy J2 at each prescribed tf by the hybrid method (sec. 5).
-
-    A thin layer over :func:`r3lib.pipeline.tradeoff_shooting` (continuation in
-    tf from the slowest motion down, collocation, structure, shooting; velocity
-    arcs next to smooth-control arcs included): every point is a verified
-    shooting solution, or the call raises (StructureError/ConvergenceError,
-    naming the tf).  ``problem`` (objective 'energy') gives the maneuver and
-    load, by default the paper's; ``options`` go to ``tradeoff_shooting``.
-    """
-    tfs = np.asarray(tfs, dtype=float)
-    if tfs.ndim != 1 or len(tfs) == 0:
-        raise ValueError("tfs must be a non-empty list of positive final times")
-    return [
-        TradeoffPoint(p.tf, p.energy, p.power, p.peak_velocity, p.peak_control, "hybrid",
-                      f"structure from {p.grid} points; velocity bounds active on joints {p.active_velocity_bounds}")
-        for p in tradeoff_shooting(tfs, problem, **options)
-    ]
 
 
 def table3_motions(power_grids=POWER_GRIDS) -> dict[str, Motion]:

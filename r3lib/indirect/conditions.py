@@ -54,10 +54,10 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from .model import casadi_functions, drive_matrix, integrand
-from .problem import Problem
+from ..model import casadi_functions, drive_matrix, integrand
+from ..problem import Problem
 
-JOINT_LAWS = ("bang+", "bang-", "velocity+", "velocity-", "angle+", "angle-", "stationary")
+JOINT_LAWS = ("bang+", "bang-", "velocity+", "velocity-", "angle+", "angle-", "stationary", "clip")
 """The control laws a joint can follow on an arc."""
 
 NX = 6
@@ -81,7 +81,7 @@ def law_side(entry: str) -> int:
 
 
 def law_kind(entry: str) -> str:
-    """'bang', 'velocity', 'angle' or 'stationary'."""
+    """'bang', 'velocity', 'angle', 'stationary' or 'clip'."""
     return entry.rstrip("+-")
 
 
@@ -114,7 +114,7 @@ def constraint_target_qdd(kind: str, q_i, qd_i):
     return 0 * qd_i if kind == "velocity" else -qd_i**2 / q_i
 
 
-def objective_weight(objective: str) -> float:
+def lambda7(objective: str) -> float:
     """lambda_7 of eq. 23: 0 for J1 (no x7 term in eq. 16), 1 for J2 and J3."""
     return 0.0 if objective == "time" else 1.0
 
@@ -126,7 +126,7 @@ def hamiltonian_free_expr(problem: Problem, x, u, lam):
     return (
         ca.dot(lam[:3], x[3:])
         + ca.dot(lam[3:6], qdd)
-        + objective_weight(problem.objective) * integrand(problem.objective, x[3:], u)
+        + lambda7(problem.objective) * problem.running_cost(x[3:], u)
     )
 
 
@@ -163,6 +163,16 @@ def clipped_stationary_control(w, c, umax: float):
     return -w / ca.fmax(ca.fmax(2 * c, ca.fabs(w) / umax), DENOMINATOR_FLOOR)
 
 
+def _clipped_control(problem: Problem, law, x, lam, joint: int):
+    """u_joint of the clip law: the minimizer of H over |u_joint| <= u_max (eqs. 22, 26), for an
+    H separable and quadratic in u, on an arc without active state constraints."""
+    if problem.objective == "time" or any(law_kind(e) in ("velocity", "angle") for e in law):
+        raise ValueError(f"the clip law needs the energy or power objective and no state constraint, got {law}")
+    u_sym = ca.SX.sym("u", 3)
+    w, c = quadratic_coefficients(hamiltonian_free_expr(problem, x, u_sym, lam), u_sym)
+    return clipped_stationary_control(w[joint], c[joint], problem.umax)
+
+
 def _solve_controls(problem: Problem, law, x, lam):
     """Controls u and multipliers eta on an arc with the given law (eqs. 20, 22, 24, 26).
 
@@ -184,6 +194,10 @@ def _solve_controls(problem: Problem, law, x, lam):
         kind = law_kind(entry)
         if kind == "bang":
             u_parts.append(law_side(entry) * umax)
+            eta_parts.append(0)
+            continue
+        if kind == "clip":
+            u_parts.append(_clipped_control(problem, law, x, lam, i))
             eta_parts.append(0)
             continue
         unknowns.append(u_sym[i])
@@ -420,114 +434,3 @@ def eta_from_bound_multipliers(t: np.ndarray, qd: np.ndarray, lam_qd: np.ndarray
     tail = np.cumsum(terms[::-1])[::-1]
     eta[start : end + 1] = tail[start : end + 1]
     return eta
-
-
-def junction_conditions_text() -> list[tuple[str, str]]:
-    """The junction and boundary conditions of the BDD multipoint BVP, as (event, conditions)."""
-    return [
-        ("entry of qd_i into its bound at t_e",
-         "qd_i(t_e) = +-qd_i,max;  W~_i(t_e-) = 0;  lambda(t_e+) = lambda(t_e-) - nu_i dS_{3+i}/dx, nu_i >= 0"),
-        ("exit of qd_i from its bound at t_x", "eta_i(t_x-) = 0;  lambda continuous"),
-        ("bang-bang switch of u_j at t_s", "W~_j(t_s) = 0  (W~_j = dH/du_j, with the eta terms of active constraints)"),
-        ("t = 0", "x(0) = x0"),
-        ("t = tf", "x(tf) = xf;  H(tf) = -1 for the free final time (eq. 25)"),
-    ]
-
-
-def regular_junction_conditions_text() -> list[tuple[str, str]]:
-    """The junction conditions for a regular Hamiltonian (energy, power), as (event, conditions)."""
-    return [
-        ("entry of qd_i into its bound at t_e",
-         "qd_i(t_e) = +-qd_i,max;  u_i(t_e+) = u_i(t_e-) (from a free arc: S^(1)_{3+i}(t_e-) = 0);  "
-         "lambda(t_e+) = lambda(t_e-) - nu_i dS_{3+i}/dx, nu_i >= 0, then nu_i = eta_i(t_e+)"),
-        ("exit of qd_i from its bound at t_x",
-         "u_i(t_x+) = u_i(t_x-) (to a free arc: eta_i(t_x-) = 0);  lambda continuous"),
-        ("free control u_j reaches or leaves +-u_max at t_s", "u_j(t_s) = +-u_max (continuity of u_j)"),
-        ("t = 0", "x(0) = x0"),
-        ("t = tf", "x(tf) = xf;  tf prescribed, H constant"),
-    ]
-
-
-# --------------------------------------------------------------------------
-# Formulas for the reader (sympy) and their size (sec. 3.4: 630 and 3350 lines of MAPLE output)
-# --------------------------------------------------------------------------
-
-
-@dataclass(frozen=True)
-class SymbolicConditions:
-    """The conditions in closed form for load 0: M^-1 = adj(M) / det(M), the
-    Hamiltonian H^free of eq. 16 for J1, and the adjoint right-hand sides -dH/dx (eq. 21)."""
-
-    adjugate: "sp.Matrix"
-    determinant: "sp.Expr"
-    lam: "sp.Matrix"
-    hamiltonian: "sp.Expr"
-    adjoint_rhs: tuple
-
-
-@functools.lru_cache(maxsize=None)
-def symbolic_conditions() -> SymbolicConditions:
-    """Derive M^-1, H^free and the adjoint equations with sympy (J1, load 0; a few seconds)."""
-    import sympy as sp
-
-    from . import model
-
-    s = model.symbols()
-    m = model.mass_matrix_symbolic().subs(s.load, 0)
-    adj = m.adjugate().applyfunc(model.trig_normal)
-    det = model.trig_normal(m.det())
-    d = sp.diag(*[sp.nsimplify(v) for v in drive_matrix().diagonal()])
-    r = d * s.u + model.coriolis_symbolic().subs(s.load, 0) + model.gravity_symbolic().subs(s.load, 0)
-    lam = sp.Matrix(sp.symbols("lambda1:7", real=True))
-    h = (lam[:3, 0].T * s.qd)[0] + (lam[3:, 0].T * (adj * r))[0] / det
-    rhs = tuple(-sp.diff(h, xi) for xi in list(s.q) + list(s.qd))
-    return SymbolicConditions(adj, det, lam, h, rhs)
-
-
-def fortran_size(exprs, name: str, cse: bool) -> dict:
-    """Size of fixed-form Fortran 77 code (72 columns, as MAPLE wrote) assigning ``exprs``
-    to name(1..n): lines, characters and sympy operation count; optionally after
-    common subexpression elimination."""
-    import sympy as sp
-
-    exprs = list(exprs)
-    assignments: list[tuple] = []
-    if cse:
-        reps, exprs = sp.cse(exprs)
-        assignments += list(reps)
-    assignments += [(sp.Symbol(f"{name}({i + 1})"), e) for i, e in enumerate(exprs)]
-    code = "\n".join(sp.fcode(e, assign_to=lhs, source_format="fixed", standard=77) for lhs, e in assignments)
-    return {
-        "lines": len(code.splitlines()),
-        "characters": len(code),
-        "operations": int(sum(sp.count_ops(e) for _, e in assignments)),
-        "assignments": len(assignments),
-    }
-
-
-def symbolic_arc_formulas(active: tuple[int, ...]):
-    """Boundary controls and multipliers on a velocity arc of the joints ``active`` (0-based),
-    in terms of the symbols a_i, B_ij (qdd = a + B u), W_j, qd_i and the free controls.
-
-    Returns (u_A, eta_A, W~) as sympy matrices: u_A = -B_AA^-1 (a_A + B_AF u_F),
-    eta_A = -(B_AA^T)^-1 W_A / (2 qd_A), W~_j = W_j + sum_i 2 qd_i eta_i B_ij.
-    """
-    import sympy as sp
-
-    a = sp.Matrix(sp.symbols("a1:4"))
-    b = sp.Matrix(3, 3, lambda i, j: sp.Symbol(f"B{i + 1}{j + 1}"))
-    w = sp.Matrix(sp.symbols("W1:4"))
-    qd = sp.Matrix(sp.symbols("qd1:4"))
-    u = sp.Matrix(sp.symbols("u1:4"))
-    free = [j for j in range(3) if j not in active]
-    b_aa = b.extract(list(active), list(active))
-    b_af = b.extract(list(active), free) if free else sp.zeros(len(active), 0)
-    u_f = u.extract(free, [0]) if free else sp.zeros(0, 1)
-    u_a = (-b_aa.inv() * (a.extract(list(active), [0]) + b_af * u_f)).applyfunc(sp.simplify)
-    g = sp.diag(*[2 * qd[i] for i in active])
-    eta = (-(g.inv() * b_aa.T.inv()) * w.extract(list(active), [0])).applyfunc(sp.simplify)
-    eta_full = sp.zeros(3, 1)
-    for k, i in enumerate(active):
-        eta_full[i] = eta[k]
-    w_tilde = sp.Matrix([w[j] + sum(2 * qd[i] * eta_full[i] * b[i, j] for i in active) for j in range(3)])
-    return u_a, eta, w_tilde.applyfunc(sp.simplify)

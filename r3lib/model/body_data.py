@@ -85,3 +85,8 @@ def check_load(load: float) -> float:
             "(the DFVLR model 2 is specified for loads of 0 to 15 kg)"
         )
     return value
+
+
+def drive_matrix() -> np.ndarray:
+    """D = diag(d1, d2, d3) of eq. 1 [Nm/V]."""
+    return np.diag(DRIVE_SCALING)

@@ -11,8 +11,9 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 from matplotlib.figure import Figure
 
-from . import figures
-from .objectives import ROWS, Motion, TradeoffPoint
+from . import robot as robot_plots
+from ..studies.table3 import ROWS, Motion
+from ..studies.tradeoff import TradeoffPoint
 
 LINE_STYLES = {
     ROWS[0]: {"linestyle": "-", "color": "black", "linewidth": 1.6},
@@ -67,7 +68,7 @@ def _increasing(motion: Motion) -> tuple[np.ndarray, np.ndarray]:
 def figure6_snapshots(motion: Motion) -> Figure:
     """Five snapshots at t = i tf / 4 of a motion and its tip path (paper Fig. 6, left)."""
     t, q = _increasing(motion)
-    return figures.snapshots_figure(motion.problem.robot, t, q, n=5)
+    return robot_plots.snapshots_figure(motion.problem.robot, t, q, n=5)
 
 
 def figure6_tip_paths(motions: Mapping[str, Motion]) -> Figure:
@@ -75,7 +76,7 @@ def figure6_tip_paths(motions: Mapping[str, Motion]) -> Figure:
     first = next(iter(motions.values()))
     trajectories = {name: m.x[:, :3] for name, m in motions.items()}
     styles = {name: LINE_STYLES[name] for name in motions}
-    return figures.tip_paths_figure(first.problem.robot, trajectories, styles)
+    return robot_plots.tip_paths_figure(first.problem.robot, trajectories, styles)
 
 
 def tradeoff_figure(points: Sequence[TradeoffPoint], t_min: float, qd_max: Sequence[float],

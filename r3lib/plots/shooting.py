@@ -12,8 +12,7 @@ import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.patches import Patch
 
-from .shooting import ShootingSolution, collocation_adjoints
-from .structure import Structure
+from ..indirect import ShootingSolution, Structure, collocation_adjoints
 
 ARC_STYLE = {
     ("control-bound", 1): ("tab:red", "u = +u_max"),

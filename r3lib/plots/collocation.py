@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 from matplotlib.figure import Figure
 
-from .collocation import CollocationSolution, active_velocity_bounds
+from ..collocation import CollocationSolution, active_velocity_bounds
 
 FIGURE_DPI = 100
 

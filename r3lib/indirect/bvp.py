@@ -1,0 +1,235 @@
+"""The multipoint boundary value problem of the necessary conditions (paper sec. 3.2, eqs. 13, 21-25).
+
+From a :class:`~r3lib.indirect.structure.Structure` the necessary conditions of
+:mod:`r3lib.indirect.conditions` become a multipoint BVP in y = (x, lambda) (12 ODEs):
+
+* unknowns z: lambda(0); the values y at the interior shooting nodes; the
+  lengths T_k of the intervals between consecutive switching points (so tf and
+  the switching times); a jump parameter nu for every entry into a velocity
+  bound;
+* conditions F(z) = 0: matching of the trajectory at every node (with the jump
+  lambda+ = lambda- - nu dS/dx at entries), the junction conditions of every
+  switching point, x(tf) = xf, and H(tf) = -1 (free tf, eq. 25) or
+  sum T_k = tf (prescribed tf).
+
+Junctions for minimum time (H linear in u): tangency and W~_i = 0 at an entry,
+eta_i = 0 at an exit, W~_j = 0 at a bang-bang switch.  For energy and power (H
+strictly convex in u, a regular Hamiltonian) the control is continuous at every
+junction, u_j(t+) = u_j(t-), plus tangency at an entry
+(:func:`~r3lib.indirect.conditions.control_continuity`).  The control laws plug
+in per arc and joint: bang and boundary controls for J1, stationary controls and
+the clip law for J2 and J3; a structure of clipped arcs has no junctions at all.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from ..errors import StructureError
+from ..problem import Problem
+from . import conditions as cond
+from .integrators import NXL, CvodesOptions, segment_integrator
+from .structure import Event, Structure
+
+
+@dataclass(frozen=True)
+class Segment:
+    """A shooting segment: part ``fraction`` of interval ``interval`` (law ``law``)."""
+
+    interval: int
+    fraction: float
+    law: tuple
+
+
+@dataclass(frozen=True)
+class Layout:
+    """Where the unknowns sit in z: lambda(0), the node values, the interval lengths, the nu's."""
+
+    structure: Structure
+    segments: tuple[Segment, ...]
+    entries: tuple[int, ...]  # indices into structure.events of the velocity entries
+
+    @property
+    def n_segments(self) -> int:
+        return len(self.segments)
+
+    @property
+    def n_intervals(self) -> int:
+        return self.structure.ns + 1
+
+    def node(self, s: int) -> slice:
+        """y at the start of segment s >= 1."""
+        start = 6 + NXL * (s - 1)
+        return slice(start, start + NXL)
+
+    @property
+    def lengths(self) -> slice:
+        start = 6 + NXL * (self.n_segments - 1)
+        return slice(start, start + self.n_intervals)
+
+    @property
+    def nus(self) -> slice:
+        start = self.lengths.stop
+        return slice(start, start + len(self.entries))
+
+    @property
+    def size(self) -> int:
+        return self.nus.stop
+
+    @property
+    def nodes(self) -> int:
+        """NKNOT: shooting nodes including t = 0 and t = tf."""
+        return self.n_segments + 1
+
+    def floors(self) -> np.ndarray:
+        """Scales below which a component counts as zero in the Newton norm."""
+        w = np.empty(self.size)
+        w[:6] = 1e-4
+        for s in range(1, self.n_segments):
+            w[self.node(s)] = np.r_[np.full(6, 1e-3), np.full(6, 1e-4)]
+        w[self.lengths] = 1e-4
+        w[self.nus] = 1e-6
+        return w
+
+    def node_times(self, lengths: np.ndarray) -> np.ndarray:
+        """Times of the shooting nodes at the start of every segment, and tf at the end."""
+        starts = np.concatenate([[0.0], np.cumsum(lengths)])
+        out, done = [], {}
+        for seg in self.segments:
+            k = seg.interval
+            out.append(starts[k] + done.get(k, 0.0) * lengths[k])
+            done[k] = done.get(k, 0.0) + seg.fraction
+        return np.array(out + [starts[-1]])
+
+
+def check_supported(problem: Problem, structure: Structure) -> None:
+    """Refuse structures the BVP assembly does not implement, naming them."""
+    if structure.objective != problem.objective:
+        raise StructureError(f"structure for {structure.objective!r} but problem objective {problem.objective!r}")
+    for e in structure.events:
+        if "angle-bound" in (e.before.kind, e.after.kind):
+            raise StructureError(
+                f"joint {e.joint} has an angle-bound arc (second order state constraint) at t = {e.time:.4g}: "
+                "its junction conditions are not implemented in the BVP"
+            )
+        if e.kind in ("entry", "exit") and not cond.regular_hamiltonian(problem.objective):
+            other = e.before if e.kind == "entry" else e.after
+            if other.kind != "control-bound":
+                raise StructureError(
+                    f"the {e.kind} of joint {e.joint} at t = {e.time:.4g} joins a {other.kind} arc: "
+                    "in a minimum-time structure only junctions of velocity bounds with bang arcs are implemented"
+                )
+        if e.kind == "switch" and problem.objective == "time" and "free" in (e.before.kind, e.after.kind):
+            raise StructureError(f"a free (stationary) arc in a minimum-time structure at t = {e.time:.4g}")
+        if "clipped" in (e.before.kind, e.after.kind):
+            raise StructureError(f"a clipped arc of joint {e.joint} has a junction at t = {e.time:.4g}: "
+                                 "the clip law covers the whole motion")
+    if problem.objective == "time" and any(a.kind == "clipped" for a in structure.arcs):
+        raise StructureError("the clip law needs the energy or power objective (H quadratic in u)")
+    times = [0.0] + structure.switching_times + [structure.tf]
+    if np.any(np.diff(times) <= 0):
+        raise StructureError(f"switching points are not strictly increasing in (0, tf): {times}")
+
+
+def _fractions(node_times: np.ndarray, a: float, b: float) -> list[float]:
+    """The parts of [a, b] between the node times inside it."""
+    inner = node_times[(node_times > a) & (node_times < b)]
+    return list(np.diff(np.concatenate([[a], inner, [b]])) / (b - a))
+
+
+def make_layout(problem: Problem, structure: Structure, nodes: int = 15, node_times=None) -> Layout:
+    """Split the intervals into segments: ``nodes`` shooting nodes in all (including 0 and tf,
+    at least one per switching point), the extra ones in the longest intervals; or, if
+    ``node_times`` (increasing, from 0 to tf) are given, a node at each of them and at every
+    switching point."""
+    check_supported(problem, structure)
+    if problem.tf is not None and abs(structure.tf - problem.tf) > 1e-12 * max(1.0, problem.tf):
+        raise ValueError(f"the structure ends at tf = {structure.tf}, the problem prescribes tf = {problem.tf}")
+    laws = structure.interval_laws()
+    bounds = np.array([0.0] + structure.switching_times + [structure.tf])
+    if node_times is not None:
+        node_times = np.asarray(node_times, dtype=float)
+        if node_times.ndim != 1 or len(node_times) < 2 or np.any(np.diff(node_times) <= 0) \
+                or node_times[0] != 0.0 or abs(node_times[-1] - structure.tf) > 1e-14 * max(1.0, structure.tf):
+            raise ValueError(f"node times must increase strictly from 0 to tf = {structure.tf}")
+        parts = [_fractions(node_times, a, b) for a, b in zip(bounds[:-1], bounds[1:])]
+    else:
+        if nodes < len(laws) + 1:
+            raise ValueError(f"nodes = {nodes} is fewer than the {len(laws) + 1} junctions and end points")
+        counts = np.ones(len(laws), dtype=int)
+        for _ in range(nodes - 1 - len(laws)):
+            counts[np.argmax(np.diff(bounds) / counts)] += 1
+        parts = [[1.0 / m] * m for m in counts]
+    segments = tuple(Segment(k, f, laws[k]) for k, fr in enumerate(parts) for f in fr)
+    entries = tuple(i for i, e in enumerate(structure.events) if e.kind == "entry")
+    return Layout(structure, segments, entries)
+
+
+# --------------------------------------------------------------------------
+# Residual of the BVP
+# --------------------------------------------------------------------------
+
+
+def extended(y12):
+    """y (12) padded with the two integrals (zero) to the 14 entries of the arc functions."""
+    return ca.vertcat(y12, ca.MX.zeros(cond.NY - NXL))
+
+
+def _junction_residuals(problem: Problem, event: Event, law_before: tuple, law_after: tuple, y_minus, y_plus):
+    """Conditions of one switching point from y(t-) and y(t+) (after the entry jump).
+
+    Minimum time (H linear in u): tangency and W~_i(t_e-) = 0 at an entry,
+    eta_i(t_x-) = 0 at an exit, W~_j = 0 at a switch.  Energy and power (H
+    strictly convex in u, :func:`conditions.regular_hamiltonian`): the control
+    u_j is continuous at every junction of joint j, plus tangency at an entry
+    (:func:`conditions.control_continuity`).  Each is the continuity of H.
+    """
+    j = event.joint - 1
+    y_minus, y_plus = extended(y_minus), extended(y_plus)
+    tangency = [y_minus[3 + j] - event.after.side * problem.qd_max[j]] if event.kind == "entry" else []
+    if cond.regular_hamiltonian(problem.objective):
+        return tangency + [cond.control_continuity(problem, law_before, law_after, j, y_minus, y_plus)]
+    af = cond.arc_functions(problem, law_before)
+    if event.kind == "exit":
+        _, eta = af.controls(y_minus)
+        return [eta[j]]
+    _, w_tilde = af.switching(y_minus)
+    return tangency + [w_tilde[j]]
+
+
+def _entry_jump(event: Event, y_minus, nu):
+    """y(t+) at an entry: lambda(t+) = lambda(t-) - nu dS_{3+i}/dx (BDD, first order)."""
+    jump = cond.entry_jump("velocity", event.joint - 1, y_minus[: cond.NX], nu)
+    return y_minus + ca.vertcat(ca.MX.zeros(cond.NX), jump)
+
+
+def build_residual(problem: Problem, layout: Layout, cvodes: CvodesOptions = CvodesOptions()) -> ca.Function:
+    """The residual F(z) of the BVP as a CasADi Function (matching, junction, terminal conditions)."""
+    z = ca.MX.sym("z", layout.size)
+    lengths = z[layout.lengths]
+    nus = z[layout.nus]
+    events = layout.structure.events
+    laws = layout.structure.interval_laws()
+    y = ca.vertcat(ca.DM(problem.x0[: cond.NX]), z[:6])
+    res = []
+    for s, seg in enumerate(layout.segments):
+        integrator = segment_integrator(problem, seg.law, seg.fraction, cvodes)
+        y_end = integrator(x0=y, p=lengths[seg.interval])["xf"]
+        last_of_interval = s + 1 == layout.n_segments or layout.segments[s + 1].interval != seg.interval
+        if last_of_interval and seg.interval < len(events):
+            event = events[seg.interval]
+            y_plus = (_entry_jump(event, y_end, nus[layout.entries.index(seg.interval)])
+                      if event.kind == "entry" else y_end)
+            res += _junction_residuals(problem, event, laws[seg.interval], laws[seg.interval + 1], y_end, y_plus)
+            y_end = y_plus
+        if s + 1 < layout.n_segments:
+            y = z[layout.node(s + 1)]
+            res.append(y_end - y)
+    res.append(y_end[: cond.NX] - ca.DM(problem.xf[: cond.NX]))
+    if problem.objective == "time":
+        res.append(cond.arc_functions(problem, laws[-1]).hamiltonian(extended(y_end)) + 1)
+    else:
+        res.append(ca.sum1(lengths) - problem.tf)
+    return ca.Function("bvp", [z], [ca.vertcat(*res)], ["z"], ["F"])

@@ -1,0 +1,78 @@
+"""The adjoint-free cross-check of a minimum-time structure (chapter 5): the switching times from the state equations alone.
+
+With the controls fixed by the structure (bang and boundary controls, no
+adjoints), the terminal conditions x(tf) = xf and the entry tangencies
+determine tf and the switching times when their count matches.  This is an
+independent check of the BVP's tf: a different system of equations, solved by
+the same Newton method.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from ..errors import StructureError
+from ..problem import Problem
+from . import conditions as cond
+from .bvp import check_supported
+from .integrators import state_integrator
+from .newton import NewtonOptions, damped_newton, positive_lengths
+from .structure import Structure
+
+
+@dataclass(frozen=True)
+class CrossCheck:
+    """tf and the switching times from the state equations alone (controls fixed by the structure)."""
+
+    tf: float
+    switching_times: list[float]
+    iterations: int
+    residual: float
+    integrals: dict
+
+
+def _cross_check_residual(problem: Problem, structure: Structure) -> tuple[ca.Function, ca.Function]:
+    """Residual (entry tangencies, terminal states) of the interval lengths, and the end state."""
+    laws = structure.interval_laws()
+    events = structure.events
+    n_entries = sum(e.kind == "entry" for e in events)
+    if len(laws) != n_entries + cond.NX:
+        raise StructureError(
+            f"the state equations alone do not fix the times of this structure: {len(laws)} interval lengths "
+            f"against {n_entries} entry tangencies + 6 terminal conditions"
+        )
+    lengths = ca.MX.sym("T", len(laws))
+    zz = ca.DM(np.r_[problem.x0[: cond.NX], 0, 0])
+    res = []
+    for k, law in enumerate(laws):
+        zz = state_integrator(problem, law)(x0=zz, p=lengths[k])["xf"]
+        if k < len(events) and events[k].kind == "entry":
+            j = events[k].joint - 1
+            res.append(zz[3 + j] - events[k].after.side * problem.qd_max[j])
+    res.append(zz[: cond.NX] - ca.DM(problem.xf[: cond.NX]))
+    return ca.Function("cross", [lengths], [ca.vertcat(*res)]), ca.Function("end", [lengths], [zz])
+
+
+def solve_switching_times(problem: Problem, structure: Structure, options: NewtonOptions = NewtonOptions()) -> CrossCheck:
+    """The adjoint-free cross-check: solve the terminal and entry (tangency)
+    conditions for the interval lengths, with bang and boundary controls fixed
+    by ``structure`` (minimum time only)."""
+    if problem.objective != "time":
+        raise ValueError("the adjoint-free cross-check needs the minimum-time objective (controls fixed by the structure)")
+    check_supported(problem, structure)
+    residual, end = _cross_check_residual(problem, structure)
+    lengths0 = np.diff([0.0] + structure.switching_times + [structure.tf])
+    lengths, history = damped_newton(residual, lengths0, np.full(len(lengths0), 1e-4), options,
+                                     positive_lengths(slice(None)))
+    if np.any(lengths <= 0):
+        raise StructureError(f"the cross-check gives a non-positive interval length: {lengths}")
+    zz = np.array(end(lengths)).ravel()
+    return CrossCheck(
+        tf=float(np.sum(lengths)),
+        switching_times=[float(v) for v in np.cumsum(lengths)[:-1]],
+        iterations=len(history) - 1,
+        residual=history[-1].residual,
+        integrals={"energy": float(zz[cond.NX]), "power": float(zz[cond.NX + 1])},
+    )

@@ -1,0 +1,123 @@
+"""The damped Newton method of the multiple shooting (paper sec. 3.2; Deuflhard's natural monotonicity test).
+
+One Newton method serves every boundary value problem of r3lib: the BVP of the
+necessary conditions (:mod:`r3lib.indirect.bvp`) and the adjoint-free
+switching-time system (:mod:`r3lib.indirect.cross_check`).  The Jacobian comes
+from CasADi's automatic differentiation of the residual (through CVODES).
+"""
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+import scipy.linalg as sla
+
+from ..errors import ConvergenceError
+
+
+@dataclass(frozen=True)
+class NewtonOptions:
+    """Damped Newton: stop when the scaled correction is below ``step_tol`` and the
+    residual below ``residual_tol``; the damping factor never falls below ``min_damping``.
+
+    ``noise_step_tol``: also stop, with the residual below ``residual_tol``, when a
+    correction below this size fails to halve the previous one after a full step, or
+    no damping factor passes the monotonicity test: the iteration has reached the
+    noise floor of the integrator (ill-conditioned BVPs, e.g. a minimum-energy motion
+    close to the minimum time, stall there with scaled corrections of 1e-10 to 1e-8).
+    The verification of the solution, not this test, certifies the result.
+    """
+
+    max_iter: int = 40
+    step_tol: float = 1e-11
+    residual_tol: float = 1e-10
+    min_damping: float = 1e-4
+    noise_step_tol: float = 1e-7
+
+
+@dataclass
+class NewtonRecord:
+    """One Newton iteration: residual max norm before the step, scaled step norm, damping."""
+
+    iteration: int
+    residual: float
+    step: float
+    damping: float
+
+
+def safe_eval(fun: ca.Function, z: np.ndarray) -> np.ndarray | None:
+    try:
+        out = np.array(fun(z)).ravel()
+    except RuntimeError:
+        return None
+    return out if np.all(np.isfinite(out)) else None
+
+
+def positive_lengths(where: slice) -> Callable[[np.ndarray], bool]:
+    """A damped_newton ``admissible`` test: the interval lengths z[where] are all positive."""
+    return lambda z: bool(np.all(z[where] > 0))
+
+
+def _at_noise_floor(history: list[NewtonRecord], norm: float, options: NewtonOptions) -> bool:
+    """The last step was a full one, and the correction is tiny but no longer contracting."""
+    if not history or history[-1].damping != 1.0:
+        return False
+    return norm < options.noise_step_tol and norm > 0.5 * history[-1].step
+
+
+def damped_newton(residual: ca.Function, z0: np.ndarray, floors: np.ndarray,
+                  options: NewtonOptions = NewtonOptions(),
+                  admissible: Callable[[np.ndarray], bool] | None = None) -> tuple[np.ndarray, list[NewtonRecord]]:
+    """Solve F(z) = 0 by Newton's method damped with the natural monotonicity test
+    ||J(z_k)^-1 F(z_k + l dz)|| <= (1 - l/4) ||dz|| (Deuflhard); scaled norms.
+
+    ``admissible(z) -> bool`` (optional) rejects trial points before F is evaluated
+    there (e.g. negative interval lengths); they count as failed evaluations.
+    Raises ConvergenceError with the iteration history when it fails.
+    """
+    jac = residual.jacobian()
+    z = np.array(z0, dtype=float)
+    history: list[NewtonRecord] = []
+    damping = 1.0
+    for it in range(1, options.max_iter + 1):
+        f = safe_eval(residual, z)
+        if f is None:
+            raise ConvergenceError("the residual cannot be evaluated at the initial guess (integration failed)",
+                                   {"history": history})
+        j = np.array(jac(z, f))
+        lu = sla.lu_factor(j)
+        dz = -sla.lu_solve(lu, f)
+        scale = np.maximum(np.abs(z), floors)
+        norm = float(np.max(np.abs(dz) / scale))
+        if np.max(np.abs(f)) < options.residual_tol and (
+                norm < options.step_tol or _at_noise_floor(history, norm, options)):
+            history.append(NewtonRecord(it, float(np.max(np.abs(f))), norm, 0.0))
+            return z, history
+        damping = min(1.0, 2 * damping)
+        while True:
+            trial = z + damping * dz
+            f_trial = safe_eval(residual, trial) if admissible is None or admissible(trial) else None
+            if f_trial is not None:
+                dz_bar = -sla.lu_solve(lu, f_trial)
+                if np.max(np.abs(dz_bar) / scale) <= (1 - damping / 4) * norm or norm < 1e3 * options.step_tol:
+                    break
+            damping /= 2
+            if damping < options.min_damping and np.max(np.abs(f)) < options.residual_tol \
+                    and norm < options.noise_step_tol:
+                history.append(NewtonRecord(it, float(np.max(np.abs(f))), norm, 0.0))
+                return z, history
+            if damping < options.min_damping:
+                history.append(NewtonRecord(it, float(np.max(np.abs(f))), norm, damping))
+                raise ConvergenceError(
+                    f"damped Newton failed in iteration {it}: no damping factor >= {options.min_damping} "
+                    f"reduces the Newton correction (scaled norm {norm:.3e}, residual {np.max(np.abs(f)):.3e})",
+                    {"history": history, "z": z},
+                )
+        history.append(NewtonRecord(it, float(np.max(np.abs(f))), norm, damping))
+        z = trial
+    raise ConvergenceError(
+        f"damped Newton did not converge in {options.max_iter} iterations",
+        {"history": history, "z": z},
+    )

@@ -1,0 +1,170 @@
+"""Multiple shooting (paper sec. 3.2): the BVP solved by damped Newton, dense output, verification.
+
+:func:`shoot` is the one entry to the indirect method for every objective:
+layout (:mod:`~r3lib.indirect.bvp`), initial estimate
+(:mod:`~r3lib.indirect.guess`), damped Newton (:mod:`~r3lib.indirect.newton`),
+dense output (:mod:`~r3lib.indirect.trajectory`) and the certificate
+(:mod:`~r3lib.indirect.verification`).
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..errors import StructureError
+from ..problem import Problem
+from . import conditions as cond
+from .bvp import Layout, build_residual, make_layout
+from .guess import initial_guess
+from .integrators import NXL, CvodesOptions
+from .newton import NewtonOptions, NewtonRecord, damped_newton, positive_lengths
+from .structure import Structure
+from .trajectory import Trajectory, dense_trajectory
+from .verification import failed_checks, verify
+
+
+@dataclass
+class ShootingSolution:
+    """A converged and verified solution of the multipoint BVP."""
+
+    problem: Problem
+    structure: Structure  # with the final switching times
+    tf: float
+    switching_times: list[float]
+    nus: np.ndarray
+    z: np.ndarray
+    layout: Layout
+    trajectory: Trajectory
+    history: list[NewtonRecord]
+    seconds: float
+    verification: dict
+    integrals: dict = field(default_factory=dict)
+
+    cvodes: CvodesOptions = CvodesOptions()
+
+    @property
+    def certified(self) -> bool:
+        """True when the solution passed every check of :func:`~r3lib.indirect.verification.verify`."""
+        return bool(self.verification["passed"])
+
+    @property
+    def t(self) -> np.ndarray:
+        """Times of the dense output (both one-sided values at every junction)."""
+        return self.trajectory.t
+
+    @property
+    def x(self) -> np.ndarray:
+        """States (q, qd) along the dense output, (K, 6)."""
+        return self.trajectory.y[:, : cond.NX]
+
+    @property
+    def costate(self) -> np.ndarray:
+        """BDD adjoints along the dense output, (K, 6)."""
+        return self.trajectory.y[:, cond.NX : NXL]
+
+    @property
+    def u(self) -> np.ndarray:
+        """Controls along the dense output, (K, 3)."""
+        return self.trajectory.u
+
+    @property
+    def objective(self) -> float:
+        """The optimal value: tf (J1) or x7(tf) = the integral of eq. 7 or 8 (J2, J3)."""
+        return self.tf if self.problem.objective == "time" else float(self.integrals[self.problem.objective])
+
+    def state(self, t) -> np.ndarray:
+        """States at times t, linear interpolation of the dense output (for plots)."""
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        return np.column_stack([np.interp(t, self.t, self.x[:, j]) for j in range(cond.NX)])
+
+    def control(self, t) -> np.ndarray:
+        """Controls at times t, linear interpolation of the dense output (for plots)."""
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        return np.column_stack([np.interp(t, self.t, self.u[:, j]) for j in range(3)])
+
+    @property
+    def iterations(self) -> int:
+        """Newton iterations (steps taken)."""
+        return len(self.history) - 1
+
+    @property
+    def nodes(self) -> int:
+        return self.layout.nodes
+
+    @property
+    def ndeq(self) -> int:
+        """Differential equations of the BVP: 6 states and 6 adjoints."""
+        return NXL
+
+    def as_dict(self) -> dict:
+        """The JSON-able summary of issue 4 (``shooting`` entry of the CLI)."""
+        return {
+            "nodes": self.nodes,
+            "ndeq": self.ndeq,
+            "switches": self.structure.ns,
+            "newton_iterations": self.iterations,
+            "seconds": self.seconds,
+            "switching_times": [float(v) for v in self.switching_times],
+            "hamiltonian_max_deviation": self.verification["hamiltonian_max_deviation"],
+            "tf": self.tf,
+            "nu": [float(v) for v in self.nus],
+            "verification": {k: (bool(v) if k == "passed" else float(v)) for k, v in self.verification.items()},
+        }
+
+
+def shoot(problem: Problem, structure: Structure, guess, nodes: int = 15,
+          options: NewtonOptions = NewtonOptions(), check: bool = True,
+          cvodes: CvodesOptions = CvodesOptions(), node_times=None) -> ShootingSolution:
+    """Solve the multipoint BVP of ``structure`` by multiple shooting (sec. 3.2).
+
+    ``guess`` is a collocation solution (states and adjoint estimates) or an
+    array z from a previous solve with the same layout; the structure's
+    switching times are the initial estimates.  ``nodes`` (a count) or
+    ``node_times`` place the shooting nodes (:func:`~r3lib.indirect.bvp.make_layout`).
+    Raises ConvergenceError when Newton fails and StructureError when the
+    converged solution violates the necessary conditions (``check``; with
+    ``check=False`` it is returned with ``certified`` False).
+    """
+    start = time.perf_counter()
+    layout = make_layout(problem, structure, nodes, node_times)
+    residual = build_residual(problem, layout, cvodes)
+    z0 = np.asarray(guess, dtype=float) if isinstance(guess, np.ndarray) else initial_guess(problem, layout, guess)
+    if z0.shape != (layout.size,):
+        raise ValueError(f"guess z must have {layout.size} entries for this layout, got {z0.shape}")
+    z, history = damped_newton(residual, z0, layout.floors(), options, positive_lengths(layout.lengths))
+    seconds = time.perf_counter() - start
+    return _finish(problem, layout, z, history, seconds, check, cvodes)
+
+
+def _finish(problem: Problem, layout: Layout, z: np.ndarray, history: list[NewtonRecord], seconds: float,
+            check: bool, cvodes: CvodesOptions) -> ShootingSolution:
+    """Dense output and verification of a converged z; raise StructureError if it fails (``check``)."""
+    lengths = z[layout.lengths]
+    if np.any(lengths <= 0):
+        raise StructureError(f"an interval has non-positive length after Newton: {lengths}",)
+    traj = dense_trajectory(problem, layout, z, cvodes=cvodes)
+    ver = verify(problem, layout, z, traj)
+    times = list(np.cumsum(lengths)[:-1])
+    tf = float(np.sum(lengths))
+    if check and not ver["passed"]:
+        raise StructureError(
+            "the BVP converged, but the solution violates the necessary conditions "
+            "(wrong switching structure?): " + "; ".join(failed_checks(problem, ver, traj))
+        )
+    return ShootingSolution(
+        problem=problem,
+        structure=layout.structure.with_times(times, tf),
+        tf=tf,
+        switching_times=[float(v) for v in times],
+        nus=z[layout.nus].copy(),
+        z=z,
+        layout=layout,
+        trajectory=traj,
+        history=history,
+        seconds=seconds,
+        verification=ver,
+        integrals={"energy": float(traj.y[-1, NXL]), "power": float(traj.y[-1, NXL + 1])},
+        cvodes=cvodes,
+    )

@@ -1,0 +1,151 @@
+"""The certificate of a shooting solution: the necessary conditions checked along the dense output (sec. 3.2).
+
+:func:`verify` checks the terminal conditions, H = -1 (minimum time, eq. 25) or
+H constant (prescribed tf), the signs of the switching functions on bang arcs
+(eq. 24), eta >= 0 on constrained arcs, nu >= 0 at entries, the bounds between
+the nodes (eqs. 9-11), and for energy and power dH/du = 0 on free controls and
+the continuity of u at the junctions.  A solution that fails any check is never
+returned as certified.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from ..problem import Problem
+from . import conditions as cond
+from .bvp import Layout
+from .trajectory import Trajectory, control_jumps
+
+
+VERIFICATION_TOLERANCES = {
+    "terminal_error": 1e-10,
+    "hamiltonian_max_deviation": 1e-8,
+    "hamiltonian_relative_deviation": 1e-8,
+    "switching_sign_violation": 1e-8,
+    "eta_min": -1e-10,
+    "nu_min": 0.0,
+    "bound_violation": 1e-9,
+    "stationarity": 1e-8,
+    "control_jump": 1e-8,
+}
+"""Pass criteria of :func:`verify` (max of the first, second, third and sixth; min of eta and nu;
+H constant: for minimum time max |H + 1| (eq. 25), for a prescribed tf (energy, power)
+max |H - mean H| / max(1, |mean H|), since there H takes an arbitrary value (large close to
+the minimum time) and the integration error of H scales with it;
+for energy and power also max |dH/du_j| on the free controls and the largest relative jump of u
+at a junction, both zero for a regular Hamiltonian)."""
+
+_MAX_CHECKS = ("terminal_error", "switching_sign_violation", "bound_violation",
+               "stationarity", "control_jump")
+
+
+SATURATED_RTOL = (1e-12, 1e-6)
+"""On a clipped arc u_j counts as saturated where |u_j| >= u_max (1 - 1e-12) and as free where
+|u_j| < u_max (1 - 1e-6); the few points in between (a junction) are not checked."""
+
+
+def control_modes(problem: Problem, traj: Trajectory, laws: list) -> tuple[np.ndarray, np.ndarray]:
+    """Per dense point and joint the kind of control ('bang', 'stationary', 'velocity', 'angle',
+    or '' at a clipped junction) and its side: a clipped control is 'bang' where it is on
+    its bound and 'stationary' where it is inside."""
+    kinds = np.array([[cond.law_kind(laws[k][j]) for j in range(3)] for k in traj.interval], dtype=object)
+    sides = np.array([[cond.law_side(laws[k][j]) for j in range(3)] for k in traj.interval], dtype=float)
+    clip = kinds == "clip"
+    on_bound = np.abs(traj.u) >= problem.umax * (1 - SATURATED_RTOL[0])
+    inside = np.abs(traj.u) < problem.umax * (1 - SATURATED_RTOL[1])
+    kinds[clip] = ""
+    kinds[clip & on_bound] = "bang"
+    kinds[clip & inside] = "stationary"
+    sides[clip] = np.sign(traj.u[clip])
+    return kinds, sides
+
+
+def _stationarity(traj: Trajectory, kinds: np.ndarray) -> float:
+    """max |dH/du_j| = |W~_j| over the stationary controls (eq. 26); 0 if there are none."""
+    free = kinds == "stationary"
+    return float(np.max(np.abs(traj.W_tilde[free]))) if free.any() else 0.0
+
+
+def _sign_violation(traj: Trajectory, kinds: np.ndarray, sides: np.ndarray) -> float:
+    """max over bang controls of W~_j u_j / max|W~_j| (<= 0 when eq. 24 holds)."""
+    worst = -np.inf
+    for j in range(3):
+        bang = kinds[:, j] == "bang"
+        if not bang.any():
+            continue
+        scale = np.max(np.abs(traj.W_tilde[:, j])) or 1.0
+        worst = max(worst, float(np.max(traj.W_tilde[bang, j] * sides[bang, j]) / scale))
+    return worst if np.isfinite(worst) else 0.0
+
+
+def bound_excess(problem: Problem, traj: Trajectory) -> tuple[float, str]:
+    """Largest relative excess over the bounds of u, qd, q (eqs. 9-11) along the dense
+    trajectory, and where it occurs."""
+    x = traj.y[:, : cond.NX]
+    parts = [("u", np.abs(traj.u) / problem.umax - 1)]
+    if problem.qd_max is not None:
+        parts.append(("qd", np.abs(x[:, 3:]) / problem.qd_max - 1))
+    if problem.q_max is not None:
+        parts.append(("q", np.abs(x[:, :3]) / problem.q_max - 1))
+    name, excess = max(parts, key=lambda p: np.max(p[1]))
+    k, j = np.unravel_index(np.argmax(excess), excess.shape)
+    value = float(max(0.0, excess[k, j]))
+    return value, f"{name}{j + 1} exceeds its bound by {value:.2e} (relative) at t = {traj.t[k]:.4g}"
+
+
+def failed_checks(problem: Problem, ver: dict, traj: Trajectory) -> list[str]:
+    """The checks of :func:`verify` that fail, in words."""
+    tol = VERIFICATION_TOLERANCES
+    out = [f"{k} = {ver[k]:.3g} > {tol[k]:g}" for k in ("hamiltonian_relative_deviation",) + _MAX_CHECKS
+           if k != "bound_violation" and k in ver and ver[k] > tol[k]]
+    if ver["eta_min"] < tol["eta_min"]:
+        out.append(f"eta < 0 on a constrained arc (min {ver['eta_min']:.3g})")
+    if ver["nu_min"] < tol["nu_min"]:
+        out.append(f"a jump parameter nu < 0 ({ver['nu_min']:.3g})")
+    if ver["bound_violation"] > tol["bound_violation"]:
+        out.append(bound_excess(problem, traj)[1])
+    return out
+
+
+def verify(problem: Problem, layout: Layout, z: np.ndarray, traj: Trajectory) -> dict:
+    """The certificate of a shooting solution (issue 4): terminal conditions, H = -1
+    (minimum time; H constant for the prescribed tf of energy and power), signs of the
+    switching functions (eq. 24), eta >= 0, nu >= 0, bounds between the nodes; for energy
+    and power also dH/du = 0 on the free controls and the continuity of u at the junctions."""
+    laws = layout.structure.interval_laws()
+    kinds, sides = control_modes(problem, traj, laws)
+    x_end = traj.y[-1, : cond.NX]
+    h_ref = -1.0 if problem.objective == "time" else float(np.mean(traj.H))
+    constrained = (kinds == "velocity") | (kinds == "angle")
+    nus = z[layout.nus]
+    out = {
+        "terminal_error": float(np.max(np.abs(x_end - problem.xf[: cond.NX]))),
+        "hamiltonian_max_deviation": float(np.max(np.abs(traj.H - h_ref))),
+        "switching_sign_violation": _sign_violation(traj, kinds, sides),
+        "eta_min": float(np.min(traj.eta[constrained])) if constrained.any() else 0.0,
+        "nu_min": float(np.min(nus)) if len(nus) else 0.0,
+        "bound_violation": bound_excess(problem, traj)[0],
+        "nu_minus_eta_entry": _nu_eta_gap(layout, nus, traj),
+    }
+    out["hamiltonian_value"] = float(np.mean(traj.H))
+    out["hamiltonian_relative_deviation"] = out["hamiltonian_max_deviation"] / max(1.0, abs(h_ref))
+    if cond.regular_hamiltonian(problem.objective):
+        jumps = control_jumps(problem, traj)
+        out["stationarity"] = _stationarity(traj, kinds)
+        out["control_jump"] = float(np.max(jumps, initial=0.0))
+    tol = VERIFICATION_TOLERANCES
+    out["passed"] = bool(
+        all(out[k] <= tol[k] for k in ("hamiltonian_relative_deviation",) + _MAX_CHECKS if k in out)
+        and out["eta_min"] >= tol["eta_min"] and out["nu_min"] >= tol["nu_min"]
+    )
+    return out
+
+
+def _nu_eta_gap(layout: Layout, nus: np.ndarray, traj: Trajectory) -> float:
+    """max |nu - eta_i(t_e+)| over the entries (zero in theory, see conditions)."""
+    gaps = [0.0]
+    events = layout.structure.events
+    for n, i in enumerate(layout.entries):
+        first = np.flatnonzero(traj.interval == i + 1)[0]
+        gaps.append(abs(nus[n] - traj.eta[first, events[i].joint - 1]))
+    return float(max(gaps))
