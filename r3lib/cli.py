@@ -109,7 +109,61 @@ def build_parser() -> argparse.ArgumentParser:
     solve.add_argument("--json", metavar="FILE", default=None, help="write the result as JSON ('-': stdout)")
     table3 = sub.add_parser("table3", help="the paper's Table 3: the four motions, ours next to the paper's")
     table3.add_argument("--json", metavar="FILE", default=None, help="write the rows as JSON ('-': stdout)")
+    add_benchmark_commands(sub)
     return parser
+
+
+def add_benchmark_commands(sub) -> None:
+    """``export DIR`` and ``check FILE --case NAME`` (issue 14, :mod:`r3lib.benchmark`)."""
+    export = sub.add_parser("export", help="write the benchmark set (JSON and CSV per case) into DIR")
+    export.add_argument("dir", metavar="DIR")
+    export.add_argument("--cases", type=lambda text: text.split(","), default=None,
+                        help="comma-separated case names (default: all)")
+    check = sub.add_parser("check", help="judge a trajectory (CSV t,u1,u2,u3) against a case of the set")
+    check.add_argument("file", metavar="FILE")
+    check.add_argument("--case", required=True, help="case name, e.g. paper-energy")
+    check.add_argument("--json", metavar="OUT", default=None, help="write the report as JSON ('-': stdout)")
+    check.add_argument("--controls", choices=["linear", "constant"], default="linear",
+                       help="controls piecewise linear (default) or piecewise constant between rows")
+    check.add_argument("--set", metavar="DIR", default=None, help="the benchmark set (default: ./benchmark-set)")
+
+
+def run_export(args: argparse.Namespace) -> int:
+    """``export DIR``: compute the cases and write the set."""
+    from .benchmark import export
+
+    try:
+        index = export(args.dir, args.cases, progress=lambda line: print(line, file=sys.stderr, flush=True))
+    except ConvergenceError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 1
+    except ValueError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    for case in index["cases"]:
+        print(f"{case['name']:26s} {case['objective']:7s} optimum {case['optimum']:.10g}  "
+              f"certified {case['certified']}")
+    print(f"{len(index['cases'])} cases written to {args.dir}/ ({len(index['refused'])} maneuvers refused)")
+    return 0
+
+
+def run_check(args: argparse.Namespace) -> int:
+    """``check FILE --case NAME``: exit 0 (checked; see 'feasible'), 2 for bad input (nothing written)."""
+    from .benchmark import DEFAULT_SET, CheckInputError, check_file, format_report
+
+    try:
+        report = check_file(args.file, args.case, args.set or DEFAULT_SET, args.controls)
+    except CheckInputError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    print(format_report(report), file=sys.stderr if args.json == "-" else sys.stdout)
+    if args.json is not None:
+        try:
+            _write_json(report, args.json)
+        except OSError as err:
+            print(f"error: cannot write {args.json}: {err.strerror}", file=sys.stderr)
+            return 2
+    return 0
 
 
 def _glue_values(argv: list[str]) -> list[str]:
@@ -167,6 +221,8 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(_glue_values(list(sys.argv[1:] if argv is None else argv)))
     if args.command == "table3":
         return run_table3(args)
+    if args.command in ("export", "check"):
+        return run_export(args) if args.command == "export" else run_check(args)
     try:
         problem = problem_from_args(args)
         print(f"{args.method}: {problem.describe()}", file=sys.stderr)
