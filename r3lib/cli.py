@@ -5,6 +5,9 @@ line per grid to stderr; ``--json FILE`` (``-`` for stdout) writes the result.
 Methods are entries of :data:`METHODS`: a function ``(problem, args) -> dict``
 whose dict holds at least ``tf``, ``objective`` and ``integrals``.  A new
 method (e.g. ``hybrid``) is one more entry there.
+
+``export DIR`` and ``check FILE --case NAME`` write the benchmark set and judge
+another solver's trajectory against it (issue 14, :mod:`r3lib.benchmark`).
 """
 from __future__ import annotations
 
@@ -132,14 +135,12 @@ def run_export(args: argparse.Namespace) -> int:
     """``export DIR``: compute the cases and write the set."""
     from .benchmark import export
 
+    status = {ConvergenceError: 1, ValueError: 2}  # ConvergenceError first: some are ValueErrors too
     try:
         index = export(args.dir, args.cases, progress=lambda line: print(line, file=sys.stderr, flush=True))
-    except ConvergenceError as err:
+    except tuple(status) as err:
         print(f"error: {err}", file=sys.stderr)
-        return 1
-    except ValueError as err:
-        print(f"error: {err}", file=sys.stderr)
-        return 2
+        return next(code for kind, code in status.items() if isinstance(err, kind))
     for case in index["cases"]:
         print(f"{case['name']:26s} {case['objective']:7s} optimum {case['optimum']:.10g}  "
               f"certified {case['certified']}")
