@@ -7,3 +7,4 @@ chapters:
   - file: book/04_switching_structure
   - file: book/05_shooting
   - file: book/06_objectives
+  - file: book/appendix_benchmark
