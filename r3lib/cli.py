@@ -17,6 +17,7 @@ import sys
 from collections.abc import Callable
 
 from . import collocation, objectives, pipeline
+from .benchmark import DEFAULT_SET, CheckInputError, check_file, export, format_report
 from .errors import ConvergenceError
 from .problem import OBJECTIVES, PAPER_Q0, PAPER_QF, Problem
 
@@ -128,13 +129,11 @@ def add_benchmark_commands(sub) -> None:
     check.add_argument("--json", metavar="OUT", default=None, help="write the report as JSON ('-': stdout)")
     check.add_argument("--controls", choices=["linear", "constant"], default="linear",
                        help="controls piecewise linear (default) or piecewise constant between rows")
-    check.add_argument("--set", metavar="DIR", default=None, help="the benchmark set (default: ./benchmark-set)")
+    check.add_argument("--set", metavar="DIR", default=None, help=f"the benchmark set (default: ./{DEFAULT_SET})")
 
 
 def run_export(args: argparse.Namespace) -> int:
     """``export DIR``: compute the cases and write the set."""
-    from .benchmark import export
-
     status = {ConvergenceError: 1, ValueError: 2}  # ConvergenceError first: some are ValueErrors too
     try:
         index = export(args.dir, args.cases, progress=lambda line: print(line, file=sys.stderr, flush=True))
@@ -150,8 +149,6 @@ def run_export(args: argparse.Namespace) -> int:
 
 def run_check(args: argparse.Namespace) -> int:
     """``check FILE --case NAME``: exit 0 (checked; see 'feasible'), 2 for bad input (nothing written)."""
-    from .benchmark import DEFAULT_SET, CheckInputError, check_file, format_report
-
     try:
         report = check_file(args.file, args.case, args.set or DEFAULT_SET, args.controls)
     except CheckInputError as err:
