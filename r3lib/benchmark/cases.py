@@ -25,12 +25,13 @@ from ..errors import ConvergenceError, StructureError
 from ..problem import OBJECTIVES, PAPER_Q0, Problem
 
 PER_SEGMENT = 100
-"""Dense-output intervals per shooting segment in the CSV (piecewise-linear interpolation
-of the smooth arcs between rows then leaves terminal errors below about 3e-6)."""
+"""Dense-output intervals per shooting segment in the CSV.  Read piecewise linearly, the rows
+reproduce the smooth arcs to O(h^2); the export records what the checker finds on each case's
+own CSV (``self_check``)."""
 
 POWER_GRIDS = collocation.PAPER_GRIDS + (161, 321, 641, 1281)
 """Collocation grids of ``paper-power``: 7 -> 81 as the paper, then doubled to 1281 points
-(the CSV holds the 1281-point solution; 2561 points, as in chapter 6, take about twice as long)."""
+(the CSV holds the 1281-point solution; chapter 6 goes on to 2561)."""
 
 MANEUVERS = (
     ((0.0, -1.5, 0.0), (-1.2, -1.0, -0.8), 15.0),
@@ -148,7 +149,8 @@ def hybrid_case(name: str, description: str, problem: Problem) -> Case:
     keep = _junction_rows(traj)
     y = traj.y[keep]
     facts = {
-        "method": "hybrid: collocation on 7, 13, 21, 47, 81 points, switching structure, multiple shooting "
+        "method": f"hybrid: collocation on {', '.join(map(str, collocation.PAPER_GRIDS))} points, switching "
+                  "structure, multiple shooting "
                   f"({sh.nodes} nodes, CVODES rtol {shooting.INTEGRATOR_OPTIONS['reltol']:g}), verification",
         "structure": sh.structure.as_list(),
         "switching_times": list(sh.switching_times),
