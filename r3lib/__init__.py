@@ -7,20 +7,14 @@ The packages follow the paper: :mod:`r3lib.model` (sec. 2), :mod:`r3lib.problem`
 The names below are what a reader imports in the chapters; the hybrid method itself is
 :func:`r3lib.hybrid.hybrid`.
 """
-from importlib.metadata import PackageNotFoundError, version
-
 from .collocation import CollocationSolution, refine, solve_collocation
 from .errors import ConvergenceError, StructureError
 from .hybrid import HybridResult
 from .indirect import ShootingSolution, Structure, read_structure, shoot, solve_switching_times
 from .model import Robot
 from .problem import Problem
-
-try:
-    __version__ = version("r3lib")
-except PackageNotFoundError:  # a source tree that is not installed
-    __version__ = "0.0.0+unknown"
+from .version import __version__
 
 __all__ = ["CollocationSolution", "ConvergenceError", "HybridResult", "Problem", "Robot", "ShootingSolution",
            "Structure", "StructureError", "read_structure", "refine", "shoot", "solve_collocation",
-           "solve_switching_times"]
+           "solve_switching_times", "__version__"]

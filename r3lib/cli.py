@@ -1,5 +1,8 @@
 """Command line: ``python -m r3lib solve ...`` (issue 3).
 
+``export DIR`` and ``check FILE --case NAME`` write the benchmark set and judge
+another solver's trajectory against it (issue 14, :mod:`r3lib.benchmark`).
+
 ``solve`` computes one optimal motion of the Manutec r3 and prints a progress
 line per grid to stderr; ``--json FILE`` (``-`` for stdout) writes the result.
 Methods are entries of :data:`METHODS`: a function ``(problem, args) -> dict``
@@ -14,6 +17,7 @@ import sys
 from collections.abc import Callable
 
 from . import collocation, hybrid
+from .benchmark import DEFAULT_SET, CheckInputError, check_file, format_report
 from .errors import ConvergenceError
 from .problem import OBJECTIVES, PAPER_Q0, PAPER_QF, Problem
 
@@ -109,6 +113,7 @@ def build_parser() -> argparse.ArgumentParser:
     solve.add_argument("--json", metavar="FILE", default=None, help="write the result as JSON ('-': stdout)")
     table3 = sub.add_parser("table3", help="the paper's Table 3: the four motions, ours next to the paper's")
     table3.add_argument("--json", metavar="FILE", default=None, help="write the rows as JSON ('-': stdout)")
+    add_benchmark_commands(sub)
     return parser
 
 
@@ -163,12 +168,112 @@ def run_table3(args: argparse.Namespace) -> int:
     return 0
 
 
+def add_benchmark_commands(sub) -> None:
+    """``export DIR`` and ``check FILE --case NAME`` (issue 14, :mod:`r3lib.benchmark`)."""
+    export = sub.add_parser("export", help="write the benchmark set (JSON and CSV per case) into DIR")
+    export.add_argument("dir", metavar="DIR")
+    export.add_argument("--cases", type=lambda text: text.split(","), default=None,
+                        help="comma-separated case names (default: all)")
+    check = sub.add_parser("check", help="judge a trajectory (CSV t,u1,u2,u3) against a case of the set")
+    check.add_argument("file", metavar="FILE")
+    check.add_argument("--case", required=True, help="case name, e.g. paper-energy")
+    check.add_argument("--json", metavar="OUT", default=None, help="write the report as JSON ('-': stdout)")
+    check.add_argument("--controls", choices=["linear", "constant"], default="linear",
+                       help="controls piecewise linear (default) or piecewise constant between rows")
+    check.add_argument("--set", metavar="DIR", default=None, help=f"the benchmark set (default: ./{DEFAULT_SET})")
+
+
+def run_export(args: argparse.Namespace) -> int:
+    """``export DIR``: compute the cases and write the set."""
+    from .benchmark.export import export  # imported here: it needs the studies, which solve does not
+
+    status = {ConvergenceError: 1, ValueError: 2}  # ConvergenceError first: some are ValueErrors too
+    try:
+        index = export(args.dir, args.cases, progress=lambda line: print(line, file=sys.stderr, flush=True))
+    except tuple(status) as err:
+        print(f"error: {err}", file=sys.stderr)
+        return next(code for kind, code in status.items() if isinstance(err, kind))
+    for case in index["cases"]:
+        print(f"{case['name']:26s} {case['objective']:7s} optimum {case['optimum']:.10g}  "
+              f"certified {case['certified']}")
+    print(f"{len(index['cases'])} cases written to {args.dir}/ ({len(index['refused'])} maneuvers refused)")
+    return 0
+
+
+def run_check(args: argparse.Namespace) -> int:
+    """``check FILE --case NAME``: exit 0 (checked; see 'feasible'), 2 for bad input (nothing written)."""
+    try:
+        report = check_file(args.file, args.case, args.set or DEFAULT_SET, args.controls)
+    except CheckInputError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    print(format_report(report), file=sys.stderr if args.json == "-" else sys.stdout)
+    if args.json is not None:
+        try:
+            _write_json(report, args.json)
+        except OSError as err:
+            print(f"error: cannot write {args.json}: {err.strerror}", file=sys.stderr)
+            return 2
+    return 0
+
+
+def _glue_values(argv: list[str]) -> list[str]:
+    """Join value options with their value, so that values starting with '-' are not read as flags."""
+    out, i = [], 0
+    while i < len(argv):
+        if argv[i] in VALUE_OPTIONS and i + 1 < len(argv):
+            out.append(f"{argv[i]}={argv[i + 1]}")
+            i += 2
+        else:
+            out.append(argv[i])
+            i += 1
+    return out
+
+
+def problem_from_args(args: argparse.Namespace) -> Problem:
+    """The :class:`Problem` the options describe (raises ValueError for bad input)."""
+    return Problem(
+        args.q0,
+        args.qf,
+        objective=args.objective,
+        tf=args.tf,
+        load=args.load,
+        umax=args.umax,
+        angle_limits=not args.no_angle_limits,
+        velocity_limits=not args.no_velocity_limits,
+    )
+
+
+def _write_json(result: dict, target: str) -> None:
+    text = json.dumps(result, indent=2)
+    if target == "-":
+        print(text)
+    else:
+        with open(target, "w", encoding="utf-8") as fh:
+            fh.write(text + "\n")
+
+
+def run_table3(args: argparse.Namespace) -> int:
+    """``table3``: solve the four motions of Table 3 and print them next to the paper's (issue 5)."""
+    try:
+        rows = objectives.table3(objectives.table3_motions())
+    except ConvergenceError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 1
+    print(objectives.format_table3(rows), file=sys.stderr if args.json == "-" else sys.stdout)
+    if args.json is not None:
+        _write_json({"table3": [row.as_dict() for row in rows]}, args.json)
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point; returns the exit status (0 ok, 1 no convergence, 2 bad input)."""
     parser = build_parser()
     args = parser.parse_args(_glue_values(list(sys.argv[1:] if argv is None else argv)))
     if args.command == "table3":
         return run_table3(args)
+    if args.command in ("export", "check"):
+        return run_export(args) if args.command == "export" else run_check(args)
     try:
         problem = problem_from_args(args)
         print(f"{args.method}: {problem.describe()}", file=sys.stderr)

@@ -7,8 +7,8 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1] / "r3lib"
-LAYERS = ["errors", "paper", "tables", "model", "problem", "collocation", "indirect", "hybrid", "studies", "plots",
-          "cli", "__main__"]
+LAYERS = ["version", "errors", "paper", "tables", "model", "problem", "collocation", "indirect", "hybrid", "studies", "benchmark",
+          "plots", "cli", "__main__"]
 """The layers from the bottom up: a module may import only from its own layer or from lower ones."""
 
 MAX_LINES = 450
@@ -20,7 +20,7 @@ def _modules() -> dict[str, Path]:
 
 def _imports(name: str, path: Path) -> list[tuple[str, list[str]]]:
     """(imported r3lib module, imported names) of every import statement in a module."""
-    package = name if path.name == "__init__.py" else name.rsplit(".", 1)[0]
+    package = name.removesuffix(".__init__") if path.name == "__init__.py" else name.rsplit(".", 1)[0]
     out = []
     for node in ast.walk(ast.parse(path.read_text())):
         if isinstance(node, ast.ImportFrom):
@@ -74,7 +74,7 @@ def test_no_import_cycles():
 @pytest.mark.parametrize("name", sorted(_modules()))
 def test_no_private_names_cross_modules(name):
     for target, names in _imports(name, _modules()[name]):
-        private = [n for n in names if n.startswith("_")]
+        private = [n for n in names if n.startswith("_") and not n.endswith("__")]
         assert not private, f"{name} imports private names {private} from {target}"
 
 
