@@ -1,7 +1,9 @@
 """Command line: ``python -m r3lib solve ...`` (issue 3).
 
 ``solve`` computes one optimal motion of the Manutec r3 and prints a progress
-line per grid to stderr; ``--json FILE`` (``-`` for stdout) writes the result.
+line per grid to stderr, and a one-line summary to stdout; ``--json FILE``
+(``-`` for stdout) writes the result instead.  Every result says whether it is
+``certified`` (the necessary conditions solved and verified) and, if not, why.
 Methods are entries of :data:`METHODS`: a function ``(problem, args) -> dict``
 whose dict holds at least ``tf``, ``objective`` and ``integrals``.  A new
 method (e.g. ``hybrid``) is one more entry there.
@@ -12,9 +14,11 @@ import argparse
 import json
 import sys
 from collections.abc import Callable
+from pathlib import Path
 
 from . import collocation, hybrid
-from .errors import ConvergenceError
+from .collocation import InfeasibleProblemError
+from .errors import ConvergenceError, StructureError
 from .problem import OBJECTIVES, PAPER_Q0, PAPER_QF, Problem
 
 VALUE_OPTIONS = ("--objective", "--tf", "--q0", "--qf", "--load", "--umax", "--grids", "--method", "--json")
@@ -63,25 +67,31 @@ def run_collocation(problem: Problem, args: argparse.Namespace) -> dict:
         solutions.append(collocation.solve_collocation(problem, grid, guess=solutions[-1] if solutions else None))
         _progress(solutions[-1].stats)
     final = solutions[-1]
+    value = f"tf = {final.tf:.10f} s" if problem.objective == "time" else f"{problem.objective} = {final.objective:.10g}"
     return {
+        "certified": False,
+        "reason": "collocation only: the necessary conditions were not solved (use --method hybrid)",
         "tf": final.tf,
         "objective": final.objective,
         "integrals": final.integrals(),
         "collocation": [stats_dict(s.stats) for s in solutions],
+        "summary": f"collocation on {final.stats.grid} points: {value} (not certified by the necessary conditions)",
     }
 
 
 def run_hybrid(problem: Problem, args: argparse.Namespace) -> dict:
-    """Collocation on ``args.grids``, switching structure, multiple shooting (sec. 3.4, issue 4)."""
-    result = hybrid.hybrid(problem, args.grids)
-    for sol in result.collocation:
+    """Collocation on ``args.grids``, switching structure, multiple shooting (sec. 3.4): always a
+    result, ``certified`` or the finest collocation with the ``reason`` (:func:`r3lib.hybrid.solve`)."""
+    outcome = hybrid.solve(problem, args.grids)
+    for sol in outcome.collocation:
         _progress(sol.stats)
-    shot = result.shooting
-    print(f"shooting: {shot.nodes} nodes, {shot.structure.ns} switching points, {shot.iterations} Newton "
-          f"iterations, {shot.seconds:.2f} s, tf = {shot.tf:.10f}", file=sys.stderr, flush=True)
-    out = result.as_dict()
-    out["objective"] = shot.tf if problem.objective == "time" else shot.integrals[problem.objective]
-    out["collocation"] = [stats_dict(s.stats) for s in result.collocation]
+    if outcome.certified:
+        shot = outcome.result.shooting
+        print(f"shooting: {shot.nodes} nodes, {shot.structure.ns} switching points, {shot.iterations} Newton "
+              f"iterations, {shot.seconds:.2f} s, tf = {shot.tf:.10f}", file=sys.stderr, flush=True)
+    out = outcome.as_dict()
+    out["collocation"] = [stats_dict(s.stats) for s in outcome.collocation]
+    out["summary"] = outcome.summary()
     return out
 
 
@@ -113,10 +123,11 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _glue_values(argv: list[str]) -> list[str]:
-    """Join value options with their value, so that values starting with '-' are not read as flags."""
+    """Join value options with their value, so that values starting with '-' are not read as flags
+    (``--q0 -0.5,1,2``); an option name never counts as a value (``--json --grids 7``)."""
     out, i = [], 0
     while i < len(argv):
-        if argv[i] in VALUE_OPTIONS and i + 1 < len(argv):
+        if argv[i] in VALUE_OPTIONS and i + 1 < len(argv) and not argv[i + 1].startswith("--"):
             out.append(f"{argv[i]}={argv[i + 1]}")
             i += 2
         else:
@@ -139,6 +150,23 @@ def problem_from_args(args: argparse.Namespace) -> Problem:
     )
 
 
+def check_writable(target: str | None) -> None:
+    """Raise ValueError (bad input) if the --json target cannot be written, before any solving."""
+    if target is None or target == "-":
+        return
+    path = Path(target)
+    if path.is_dir():
+        raise ValueError(f"--json {target}: is a directory")
+    existed = path.exists()
+    try:
+        with open(path, "a", encoding="utf-8"):
+            pass
+    except OSError as err:
+        raise ValueError(f"--json {target}: cannot be written ({err.strerror})") from None
+    if not existed:
+        path.unlink()
+
+
 def _write_json(result: dict, target: str) -> None:
     text = json.dumps(result, indent=2)
     if target == "-":
@@ -150,12 +178,13 @@ def _write_json(result: dict, target: str) -> None:
 
 def run_table3(args: argparse.Namespace) -> int:
     """``table3``: solve the four motions of Table 3 and print them next to the paper's (issue 5)."""
+    check_writable(args.json)
     try:
         from .studies import table3  # imported here: solve needs none of it
 
         rows = table3.table3(table3.table3_motions())
-    except ConvergenceError as err:
-        print(f"error: {err}", file=sys.stderr)
+    except (ConvergenceError, StructureError) as err:  # a solver failed on the paper's own maneuver
+        print(f"error: {type(err).__name__}: {err}", file=sys.stderr)
         return 1
     print(table3.format_table3(rows), file=sys.stderr if args.json == "-" else sys.stdout)
     if args.json is not None:
@@ -164,22 +193,30 @@ def run_table3(args: argparse.Namespace) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Entry point; returns the exit status (0 ok, 1 no convergence, 2 bad input)."""
+    """Entry point; returns the exit status: 0 for a result (certified or not), 1 for a solver
+    failure that leaves no result, 2 for bad input (a bound violated by the boundary values, a tf
+    below the minimum time, an unknown objective, a load outside 0 to 15 kg, an unwritable --json)."""
     parser = build_parser()
     args = parser.parse_args(_glue_values(list(sys.argv[1:] if argv is None else argv)))
-    if args.command == "table3":
-        return run_table3(args)
     try:
+        if args.command == "table3":
+            return run_table3(args)
+        check_writable(args.json)
         problem = problem_from_args(args)
         print(f"{args.method}: {problem.describe()}", file=sys.stderr)
         result = METHODS[args.method](problem, args)
-    except ConvergenceError as err:
+    except InfeasibleProblemError as err:
         print(f"error: {err}", file=sys.stderr)
+        return 2
+    except (ConvergenceError, StructureError) as err:
+        print(f"error: {type(err).__name__}: {err}", file=sys.stderr)
         return 1
     except ValueError as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
     result = {"method": args.method, "problem": problem.describe(), **result}
-    if args.json is not None:
+    if args.json is None:
+        print(result["summary"])
+    else:
         _write_json(result, args.json)
     return 0

@@ -14,4 +14,12 @@ class ConvergenceError(RuntimeError):
 
 
 class StructureError(ValueError):
-    """A switching structure could not be read off, or is inconsistent."""
+    """A switching structure could not be read off, or is inconsistent.
+
+    ``times`` (optional) are where in the motion the reader met what it could not
+    classify: the hybrid method refines the collocation mesh there.
+    """
+
+    def __init__(self, message: str, times=()) -> None:
+        super().__init__(message)
+        self.times = tuple(float(v) for v in times)

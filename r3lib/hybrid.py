@@ -5,6 +5,11 @@ adjoint estimates and the switching structure; multiple shooting on the
 necessary conditions refines them to the accuracy of the integrator.  The
 adjoint-free cross-check recomputes tf and the switching times from the
 state equations alone (minimum time only).
+
+:func:`hybrid` runs the chain once and raises when a step fails; :func:`solve`
+is the method for any maneuver: it tries structure hypotheses on the last grid
+and on refined grids, and always returns an :class:`Outcome`, certified or the
+best uncertified solution with the reason.
 """
 from __future__ import annotations
 
@@ -12,10 +17,17 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .collocation import PAPER_GRIDS, CollocationSolution, refine
+from .collocation import PAPER_GRIDS, CollocationSolution, refine, solve_collocation
+from .collocation.transcription import refined_grid
+from .errors import ConvergenceError, StructureError
 from .indirect import CrossCheck, NewtonOptions, ShootingSolution, Structure, Tolerances, read_structure, shoot
 from .indirect import solve_switching_times
+from .indirect.structure import BRIDGING_TOLERANCES
 from .problem import Problem
+
+
+CROSS_CHECK_TOL = 1e-8
+"""Largest difference [s] of tf and the switching times between shooting and the cross-check."""
 
 
 @dataclass
@@ -29,6 +41,7 @@ class HybridResult:
     estimated: Structure
     shooting: ShootingSolution
     cross_check: CrossCheck | None
+    cross_check_note: str = ""
 
     @property
     def tf(self) -> float:
@@ -48,12 +61,11 @@ class HybridResult:
             "tf": self.shooting.tf,
             "integrals": dict(self.shooting.integrals),
             "shooting": self.shooting.as_dict(),
-            "structure": [
-                {"kind": a.kind, "joint": a.joint, "start": a.start, "end": a.end, "side": a.side}
-                for a in self.shooting.structure.arcs
-            ],
+            "structure": self.shooting.structure.as_list(),
             "estimated_switching_times": [float(v) for v in self.estimated.switching_times],
         }
+        if self.cross_check_note:
+            out["cross_check_note"] = self.cross_check_note
         if self.cross_check is not None:
             out["cross_check"] = {
                 "tf": self.cross_check.tf,
@@ -83,5 +95,136 @@ def hybrid(problem: Problem, grids=PAPER_GRIDS, nodes: int = 15, tolerances: Tol
     estimated = read_structure(sols[-1], tolerances)
     nodes = max(nodes, estimated.ns + 2)  # at least one node per switching point
     result = shoot(problem, estimated, sols[-1], nodes=nodes, options=options)
-    cross = solve_switching_times(problem, estimated, options) if problem.objective == "time" else None
-    return HybridResult(problem, list(sols), estimated, result, cross)
+    out = HybridResult(problem, list(sols), estimated, result, None)
+    if problem.objective == "time":
+        try:
+            out.cross_check = solve_switching_times(problem, estimated, options)
+        except (StructureError, ConvergenceError) as err:  # the cross-check does not apply; shooting stands
+            out.cross_check_note = f"no adjoint-free cross-check: {err}"
+        if out.cross_check is not None and out.cross_check_gap() > CROSS_CHECK_TOL:
+            raise StructureError(f"the adjoint-free cross-check disagrees with the shooting solution by "
+                                 f"{out.cross_check_gap():.2e} s (> {CROSS_CHECK_TOL:g})")
+    return out
+
+
+# --------------------------------------------------------------------------
+# Any maneuver: a certified result, or the best uncertified one with the reason
+# --------------------------------------------------------------------------
+
+REFINEMENT_ROUNDS = 5
+"""Rounds of local mesh refinement after the last paper grid: each bisects the grid intervals
+next to the events (or the trouble spots the structure reader names), so the local spacing
+halves each round."""
+
+READER_TOLERANCES = (Tolerances(), BRIDGING_TOLERANCES)
+"""The structure hypotheses tried on every mesh, in order: the default reader, then the one that
+bridges Remark 4's oscillations of qd on a velocity-bound arc."""
+
+
+@dataclass
+class Outcome:
+    """The hybrid method's answer for any maneuver.
+
+    ``result`` is the certified :class:`HybridResult` (its shooting solution passed
+    every check of :func:`~r3lib.indirect.verification.verify`), or None; then
+    ``reason`` says why no structure was certified, attempt by attempt, and the
+    finest collocation solution is the best solution there is.
+    """
+
+    problem: Problem
+    collocation: list[CollocationSolution]
+    result: HybridResult | None
+    attempts: list[str]
+
+    @property
+    def certified(self) -> bool:
+        return self.result is not None
+
+    @property
+    def finest(self) -> CollocationSolution:
+        return max(self.collocation, key=lambda s: s.stats.grid)
+
+    @property
+    def reason(self) -> str | None:
+        return None if self.certified else "; ".join(self.attempts)
+
+    @property
+    def tf(self) -> float:
+        return self.result.tf if self.certified else float(self.finest.tf)
+
+    @property
+    def objective(self) -> float:
+        return self.result.shooting.objective if self.certified else float(self.finest.objective)
+
+    def as_dict(self) -> dict:
+        """JSON-able: ``certified``, tf, the objective, the integrals; the shooting block and the
+        structure when certified, else ``reason`` and the finest collocation's trajectory."""
+        if self.certified:
+            return {"certified": True, "objective": self.objective, **self.result.as_dict(),
+                    "trajectory": _trajectory_dict(self.result.shooting.t, self.result.shooting.x,
+                                                   self.result.shooting.u)}
+        sol = self.finest
+        return {"certified": False, "reason": self.reason, "tf": self.tf, "objective": self.objective,
+                "integrals": sol.integrals(), "best": f"collocation on {sol.stats.grid} points",
+                "trajectory": _trajectory_dict(sol.t, sol.x[:, :6], sol.u)}
+
+    def summary(self) -> str:
+        """One line: certified or not, tf and the objective."""
+        name = self.problem.objective
+        value = f"tf = {self.tf:.10f} s" if name == "time" else f"{name} = {self.objective:.10g} (tf = {self.tf:g} s)"
+        if self.certified:
+            sh = self.result.shooting
+            return f"certified: {value}; {sh.structure.ns} switching points, {sh.iterations} Newton iterations"
+        return f"uncertified: {value} from collocation on {self.finest.stats.grid} points; reason: {self.reason}"
+
+
+def _trajectory_dict(t, x, u) -> dict:
+    return {"t": [float(v) for v in t], "q": np.asarray(x)[:, :3].tolist(), "qd": np.asarray(x)[:, 3:6].tolist(),
+            "u": np.asarray(u).tolist()}
+
+
+def solve(problem: Problem, grids=PAPER_GRIDS, rounds: int = REFINEMENT_ROUNDS, nodes: int = 15,
+          options: NewtonOptions = NewtonOptions()) -> Outcome:
+    """The hybrid method for any maneuver: collocation on ``grids``, then on each mesh the
+    structure hypotheses of :data:`READER_TOLERANCES`, each accepted only when Newton converges
+    and the verification passes; if none is, the mesh is refined locally (:func:`refined_grid`)
+    where the reader met trouble, or around the events of the structure that failed, and the
+    collocation is solved again, warm-started, up to ``rounds`` times.
+
+    Returns a certified :class:`Outcome`, or the finest collocation with the reasons.  Raises
+    ConvergenceError only when no collocation converged at all, and ValueError
+    (InfeasibleProblemError) for an infeasible problem such as a tf below the minimum time.
+    """
+    sols = refine(problem, grids)
+    attempts, spans = [], []
+    for round_ in range(rounds + 1):
+        sol, where = sols[-1], []
+        for tol in READER_TOLERANCES:
+            label = f"{sol.stats.grid} points{'' if tol == Tolerances() else ' (bridging reader)'}"
+            try:
+                structure = read_structure(sol, tol)
+            except StructureError as err:
+                attempts.append(f"{label}: {err}")
+                where += list(err.times)
+                continue
+            try:
+                return Outcome(problem, sols, hybrid(problem, nodes=nodes, tolerances=tol, options=options,
+                                                     collocation=sols), attempts)
+            except (StructureError, ConvergenceError) as err:
+                attempts.append(f"{label}: {type(err).__name__}: {err}")
+                where += structure.switching_times
+        if round_ == rounds or not where:
+            break
+        spans.append(max(where) - min(where))
+        if len(spans) >= 3 and spans[-1] > 0.5 * spans[-3] > 0:
+            attempts.append(f"the trouble spots span {spans[-1]:.3g} s on a mesh refined twice there (before "
+                            f"{spans[-3]:.3g} s): not a short arc that refinement resolves, but an arc where a "
+                            "control lies inside its bounds (a singular arc, or a joint that does not fix tf)")
+            break
+        try:
+            sols.append(solve_collocation(problem, refined_grid(sol.t / sol.tf, np.array(where) / sol.tf),
+                                          guess=sol))
+        except ConvergenceError as err:
+            attempts.append(f"refined mesh: collocation failed: {err}")
+            break
+    return Outcome(problem, sols, None, attempts)

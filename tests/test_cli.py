@@ -56,7 +56,8 @@ def test_bounds_switched_off(capsys):
 @pytest.mark.parametrize(
     "argv, code, message",
     [
-        (["solve", "--objective", "energy", "--tf", "0.3", "--grids", "7"], 1, "infeasible"),
+        (["solve", "--objective", "energy", "--tf", "0.3", "--grids", "7"], 2, "infeasible"),
+        (["solve", "--json", "/nonexistent-dir/out.json"], 2, "cannot be written"),
         (["solve", "--q0", "0,-2.5,0"], 2, "angle bound"),
         (["solve", "--objective", "energy"], 2, "prescribed final time"),
         (["solve", "--load", "20"], 2, "load"),
@@ -89,3 +90,36 @@ def test_module_entry_point():
     assert proc.returncode == 0, proc.stderr
     assert json.loads(proc.stdout)["collocation"][0]["grid"] == 7
     assert "grid   7:" in proc.stderr
+
+
+def test_summary_line_without_json(capsys):
+    """Without --json the result is one line on stdout, saying it is not certified (collocation only)."""
+    code, out, _ = run(["solve", "--grids", "7"], capsys)
+    assert code == 0 and len(out.strip().splitlines()) == 1
+    assert out.startswith("collocation on 7 points: tf = ") and "not certified" in out
+
+
+def test_json_followed_by_an_option_is_a_usage_error(capsys):
+    """``--json --grids 7`` must not write to a file named '--grids'."""
+    with pytest.raises(SystemExit) as info:
+        cli.main(["solve", "--json", "--grids", "7"])
+    assert info.value.code == 2
+
+
+def test_hybrid_uncertified_result_has_a_reason(capsys, monkeypatch):
+    """A maneuver whose structure cannot be certified still gives the finest collocation (exit 0)."""
+    from r3lib import hybrid
+    from r3lib.errors import StructureError
+
+    def refuse(*args, **kwargs):
+        raise StructureError("a structure the test refuses")
+
+    monkeypatch.setattr(hybrid, "hybrid", refuse)
+    code, out, err = run(["solve", "--method", "hybrid", "--grids", "7,13", "--json", "-"], capsys)
+    result = json.loads(out)
+    assert code == 0 and result["certified"] is False
+    assert "a structure the test refuses" in result["reason"] and "13 points" in result["reason"]
+    grids = [row["grid"] for row in result["collocation"]]
+    assert grids[:2] == [7, 13] and len(grids) == 2 + hybrid.REFINEMENT_ROUNDS and grids == sorted(grids)
+    assert result["tf"] == pytest.approx(result["collocation"][-1]["tf"])  # the finest mesh
+    assert len(result["trajectory"]["t"]) == grids[-1] and len(result["trajectory"]["u"][0]) == 3

@@ -164,7 +164,8 @@ def test_cli_hybrid(tmp_path):
     out = tmp_path / "hybrid.json"
     assert main(["solve", "--method", "hybrid", "--json", str(out)]) == 0
     d = json.loads(out.read_text())
-    assert abs(d["tf"] - paper.TABLE1_SHOOTING["tf"]) < 5e-9
+    assert d["certified"] is True and abs(d["tf"] - paper.TABLE1_SHOOTING["tf"]) < 5e-9
+    assert d["summary"].startswith("certified: tf = 0.49518903")
     assert d["shooting"]["switches"] == 8 and d["shooting"]["nodes"] == 15 and d["shooting"]["ndeq"] == 12
     assert sorted(d["shooting"]["switching_times"]) == d["shooting"]["switching_times"]
     assert d["shooting"]["hamiltonian_max_deviation"] < 1e-8
@@ -186,3 +187,23 @@ def test_same_machinery_unconstrained_minimum_time():
     assert result.shooting.verification["passed"] and result.cross_check_gap() < 1e-9
     assert round(result.tf, 8) == pytest.approx(paper.TABLE3["unconstrained minimum time"][0], abs=1e-12)
     assert all(a.kind == "control-bound" for a in result.shooting.structure.arcs)
+
+
+def test_touch_point_junction_conditions_in_the_bvp():
+    """A touch point adds its nu to the unknowns and two conditions (qd on the bound, qdd = 0);
+    the adjoint-free count includes them too; energy structures with touches are refused."""
+    from r3lib.indirect.bvp import build_residual
+    from r3lib.indirect.structure import Touch
+
+    problem = Problem.paper()
+    arcs = (Arc("control-bound", 1, 0.0, 0.2, 1), Arc("control-bound", 1, 0.2, 0.5, -1),
+            Arc("control-bound", 2, 0.0, 0.25, -1), Arc("control-bound", 2, 0.25, 0.5, 1),
+            Arc("control-bound", 3, 0.0, 0.3, 1), Arc("control-bound", 3, 0.3, 0.5, -1))
+    plain = Structure(arcs, 0.5)
+    touched = Structure(arcs, 0.5, touches=(Touch(2, 0.1, -1),))
+    a, b = make_layout(problem, plain, nodes=6), make_layout(problem, touched, nodes=6)
+    assert len(b.entries) == 1 and b.size == a.size + 2  # one more interval length, and nu
+    n_plain = build_residual(problem, a).size1_out(0)
+    assert build_residual(problem, b).size1_out(0) == b.size and n_plain == a.size
+    with pytest.raises(StructureError, match="touch points"):
+        make_layout(Problem.paper("energy", tf=0.5), Structure(arcs, 0.5, "energy", touches=(Touch(2, 0.1, -1),)))

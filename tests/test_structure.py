@@ -92,13 +92,17 @@ def test_synthetic_bang_bang_structure():
     assert s.ns == 3 and all(e.kind == "switch" for e in s.events)
 
 
-def test_touch_point_is_refused():
+def test_touch_point_is_read_as_an_event():
+    """qd2 on its bound at one grid point of a minimum-time solution: a touch point, not an arc."""
     def qd2(t):
         v = -1.4 * np.sin(np.pi * t / 0.5)
         v[20] = -1.5
         return v
-    with pytest.raises(StructureError, match="touch point"):
-        read_structure(synthetic(qd2=qd2))
+    sol = synthetic(qd2=qd2)
+    st = read_structure(sol)
+    assert [(s.joint, s.side) for s in st.touches] == [(2, -1)]
+    assert abs(st.touches[0].time - sol.t[20]) <= sol.t[21] - sol.t[20]
+    assert "touch" in [e.kind for e in st.events] and not any(a.kind == "velocity-bound" for a in st.arcs)
 
 
 def test_cluster_of_switches_is_refused():
@@ -189,8 +193,8 @@ def test_energy_control_saturated_only_at_the_final_point():
 
 def test_bridging_tolerances_join_a_long_shallow_gap():
     """Five grid points 1e-4 off the bound inside an arc: two arcs by default, one with the
-    second-try tolerances of the trade-off (pipeline.BRIDGING_TOLERANCES)."""
-    from r3lib.studies.tradeoff import BRIDGING_TOLERANCES
+    second-try tolerances of the trade-off (r3lib.indirect.structure.BRIDGING_TOLERANCES)."""
+    from r3lib.indirect.structure import BRIDGING_TOLERANCES
 
     def qd2(t):
         v = np.interp(t, [0, 0.1, 0.4, 0.5], [0, -1.5, -1.5, 0])
@@ -207,3 +211,40 @@ def test_bridging_tolerances_join_a_long_shallow_gap():
     default = [a for a in read_structure(sol).joint_arcs(2) if a.kind == "velocity-bound"]
     bridged = [a for a in read_structure(sol, BRIDGING_TOLERANCES).joint_arcs(2) if a.kind == "velocity-bound"]
     assert len(default) == 2 and len(bridged) == 1
+
+
+def test_touch_points_split_intervals_without_changing_the_law():
+    """A touch point of qd2 inside a bang arc of u2 is an event with the same law on both sides."""
+    from r3lib.indirect.structure import Touch
+
+    arcs = (Arc("control-bound", 1, 0.0, 1.0, 1), Arc("control-bound", 2, 0.0, 0.6, 1),
+            Arc("control-bound", 2, 0.6, 1.0, -1), Arc("control-bound", 3, 0.0, 1.0, -1))
+    st = Structure(arcs, 1.0, touches=(Touch(2, 0.3, 1),))
+    assert [(e.kind, e.joint, e.time) for e in st.events] == [("touch", 2, 0.3), ("switch", 2, 0.6)]
+    assert st.interval_laws() == [("bang+", "bang+", "bang-")] * 2 + [("bang+", "bang-", "bang-")]
+    moved = st.with_times([0.35, 0.65], 1.1)
+    assert moved.touches == (Touch(2, 0.35, 1),) and moved.tf == 1.1
+    assert {"kind": "velocity-touch", "joint": 2, "time": 0.3, "side": 1} in st.as_list()
+    with pytest.raises(StructureError, match="inside a bang arc"):
+        Structure(arcs, 1.0, touches=(Touch(2, 1.0, 1),))
+
+
+def test_touch_point_is_read_for_minimum_time_only():
+    """A bound met at one grid point: a touch point for minimum time, a refusal (with its time) otherwise."""
+    from r3lib.indirect.structure import Tolerances, constrained_runs
+
+    t = np.linspace(0.0, 1.0, 11)
+    qd = 1.5 * np.sin(np.pi * t) ** 8  # reaches 1.5 only at t = 0.5
+    assert constrained_runs(qd, 1.5, Tolerances(), "qd2", t, touches=True) == [(5, 5, 1)]
+    with pytest.raises(StructureError, match="touch point") as err:
+        constrained_runs(qd, 1.5, Tolerances(), "qd2", t)
+    assert err.value.times == (0.5,)
+
+
+def test_refined_grid_bisects_the_intervals_next_to_an_event():
+    from r3lib.collocation.transcription import refined_grid
+
+    tau = np.linspace(0.0, 1.0, 11)
+    new = refined_grid(tau, [0.35], width=1)
+    assert np.allclose(np.setdiff1d(new, tau), [0.25, 0.35, 0.45]) and np.all(np.diff(new) > 0)
+    assert np.array_equal(refined_grid(tau, [], width=1), tau)

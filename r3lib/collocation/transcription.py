@@ -355,6 +355,18 @@ def normalized_grid(grid: int | np.ndarray) -> np.ndarray:
     return _check_tau(grid)
 
 
+def refined_grid(tau, where, width: int = 2) -> np.ndarray:
+    """The normalized grid ``tau`` with the ``width`` intervals on either side of each point of
+    ``where`` (normalized times in [0, 1]) bisected: local mesh refinement around events."""
+    tau = _check_tau(tau)
+    split = set()
+    for s in np.atleast_1d(np.asarray(where, dtype=float)):
+        k = int(np.clip(np.searchsorted(tau, s, side="right") - 1, 0, len(tau) - 2))
+        split.update(range(max(k - width, 0), min(k + width, len(tau) - 2) + 1))
+    mids = [(tau[k] + tau[k + 1]) / 2 for k in sorted(split)]
+    return np.unique(np.concatenate([tau, mids]))
+
+
 @contextlib.contextmanager
 def quiet_c_stdout():
     """Silence stdout meanwhile, at the C level and in Python (qpOASES prints its licence banner;

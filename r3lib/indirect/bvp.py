@@ -49,7 +49,7 @@ class Layout:
 
     structure: Structure
     segments: tuple[Segment, ...]
-    entries: tuple[int, ...]  # indices into structure.events of the velocity entries
+    entries: tuple[int, ...]  # indices into structure.events with a jump nu: velocity entries and touch points
 
     @property
     def n_segments(self) -> int:
@@ -126,6 +126,9 @@ def check_supported(problem: Problem, structure: Structure) -> None:
         if "clipped" in (e.before.kind, e.after.kind):
             raise StructureError(f"a clipped arc of joint {e.joint} has a junction at t = {e.time:.4g}: "
                                  "the clip law covers the whole motion")
+    if structure.touches and problem.objective != "time":
+        raise StructureError("touch points of a velocity bound are implemented for minimum time only "
+                             "(with a regular Hamiltonian a first order constraint has boundary arcs instead)")
     if problem.objective == "time" and any(a.kind == "clipped" for a in structure.arcs):
         raise StructureError("the clip law needs the energy or power objective (H quadratic in u)")
     times = [0.0] + structure.switching_times + [structure.tf]
@@ -163,7 +166,7 @@ def make_layout(problem: Problem, structure: Structure, nodes: int = 15, node_ti
             counts[np.argmax(np.diff(bounds) / counts)] += 1
         parts = [[1.0 / m] * m for m in counts]
     segments = tuple(Segment(k, f, laws[k]) for k, fr in enumerate(parts) for f in fr)
-    entries = tuple(i for i, e in enumerate(structure.events) if e.kind == "entry")
+    entries = tuple(i for i, e in enumerate(structure.events) if e.kind in JUMPS)
     return Layout(structure, segments, entries)
 
 
@@ -177,6 +180,10 @@ def extended(y12):
     return ca.vertcat(y12, ca.MX.zeros(cond.NY - NXL))
 
 
+JUMPS = ("entry", "touch")
+"""Events at which the adjoints jump, lambda+ = lambda- - nu dS/dx, with nu an unknown of the BVP."""
+
+
 def _junction_residuals(problem: Problem, event: Event, law_before: tuple, law_after: tuple, y_minus, y_plus):
     """Conditions of one switching point from y(t-) and y(t+) (after the entry jump).
 
@@ -188,6 +195,8 @@ def _junction_residuals(problem: Problem, event: Event, law_before: tuple, law_a
     """
     j = event.joint - 1
     y_minus, y_plus = extended(y_minus), extended(y_plus)
+    if event.kind == "touch":  # qd_j reaches its bound with qdd_j = 0 (H continuous across the jump)
+        return [y_minus[3 + j] - event.side * problem.qd_max[j], cond.arc_functions(problem, law_before).rhs(y_minus)[3 + j]]
     tangency = [y_minus[3 + j] - event.after.side * problem.qd_max[j]] if event.kind == "entry" else []
     if cond.regular_hamiltonian(problem.objective):
         return tangency + [cond.control_continuity(problem, law_before, law_after, j, y_minus, y_plus)]
@@ -221,7 +230,7 @@ def build_residual(problem: Problem, layout: Layout, cvodes: CvodesOptions = Cvo
         if last_of_interval and seg.interval < len(events):
             event = events[seg.interval]
             y_plus = (_entry_jump(event, y_end, nus[layout.entries.index(seg.interval)])
-                      if event.kind == "entry" else y_end)
+                      if event.kind in JUMPS else y_end)
             res += _junction_residuals(problem, event, laws[seg.interval], laws[seg.interval + 1], y_end, y_plus)
             y_end = y_plus
         if s + 1 < layout.n_segments:

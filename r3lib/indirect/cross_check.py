@@ -1,8 +1,8 @@
 """The adjoint-free cross-check of a minimum-time structure (chapter 5): the switching times from the state equations alone.
 
 With the controls fixed by the structure (bang and boundary controls, no
-adjoints), the terminal conditions x(tf) = xf and the entry tangencies
-determine tf and the switching times when their count matches.  This is an
+adjoints), the terminal conditions x(tf) = xf, the entry tangencies and the
+touch conditions (qd on its bound with qdd = 0) determine tf and the switching times when their count matches.  This is an
 independent check of the BVP's tf: a different system of equations, solved by
 the same Newton method.
 """
@@ -34,23 +34,29 @@ class CrossCheck:
 
 
 def _cross_check_residual(problem: Problem, structure: Structure) -> tuple[ca.Function, ca.Function]:
-    """Residual (entry tangencies, terminal states) of the interval lengths, and the end state."""
+    """Residual (entry tangencies; qd on the bound with qdd = 0 at touch points; terminal states)
+    of the interval lengths, and the end state."""
     laws = structure.interval_laws()
     events = structure.events
     n_entries = sum(e.kind == "entry" for e in events)
-    if len(laws) != n_entries + cond.NX:
+    n_touches = sum(e.kind == "touch" for e in events)
+    if len(laws) != n_entries + 2 * n_touches + cond.NX:
         raise StructureError(
             f"the state equations alone do not fix the times of this structure: {len(laws)} interval lengths "
-            f"against {n_entries} entry tangencies + 6 terminal conditions"
+            f"against {n_entries} entry tangencies + {2 * n_touches} touch conditions + 6 terminal conditions"
         )
     lengths = ca.MX.sym("T", len(laws))
     zz = ca.DM(np.r_[problem.x0[: cond.NX], 0, 0])
     res = []
     for k, law in enumerate(laws):
         zz = state_integrator(problem, law)(x0=zz, p=lengths[k])["xf"]
-        if k < len(events) and events[k].kind == "entry":
-            j = events[k].joint - 1
-            res.append(zz[3 + j] - events[k].after.side * problem.qd_max[j])
+        event = events[k] if k < len(events) else None
+        if event is not None and event.kind in ("entry", "touch"):
+            j = event.joint - 1
+            side = event.after.side if event.kind == "entry" else event.side
+            res.append(zz[3 + j] - side * problem.qd_max[j])
+        if event is not None and event.kind == "touch":
+            res.append(cond.state_arc_functions(problem, law).rhs(zz)[3 + event.joint - 1])
     res.append(zz[: cond.NX] - ca.DM(problem.xf[: cond.NX]))
     return ca.Function("cross", [lengths], [ca.vertcat(*res)]), ca.Function("end", [lengths], [zz])
 

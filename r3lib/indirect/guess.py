@@ -56,5 +56,7 @@ def initial_guess(problem: Problem, layout: Layout, sol) -> np.ndarray:
     events = structure.events
     for n, i in enumerate(layout.entries):
         k = int(np.argmin(np.abs(sol.t - events[i].time)))
-        z[layout.nus][n] = eta[k, events[i].joint - 1]
+        j = events[i].joint - 1
+        z[layout.nus][n] = (eta[k, j] if events[i].kind == "entry"  # a touch: the bound multiplier of its grid point
+                            else sol.bound_multipliers["qd"][k, j] / (2 * sol.x[k, 3 + j]))
     return z

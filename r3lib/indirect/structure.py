@@ -74,30 +74,56 @@ class Arc:
 
 
 @dataclass(frozen=True)
+class Touch:
+    """qd_joint touches its bound side * qd_max at the single instant ``time`` (a touch point of a
+    first order state constraint, minimum time); the control law does not change there."""
+
+    joint: int
+    time: float
+    side: int
+
+    def as_dict(self) -> dict:
+        return {"kind": "velocity-touch", "joint": self.joint, "time": self.time, "side": self.side}
+
+
+@dataclass(frozen=True)
 class Event:
-    """A switching point: ``kind`` 'entry', 'exit' or 'switch' of joint ``joint`` (1..3)
-    at estimated time ``time``, between arcs ``before`` and ``after`` of that joint."""
+    """A switching point: ``kind`` 'entry', 'exit', 'switch' or 'touch' of joint ``joint`` (1..3)
+    at estimated time ``time``, between arcs ``before`` and ``after`` of that joint (the same
+    arc for a touch point)."""
 
     kind: str
     joint: int
     time: float
     before: Arc
     after: Arc
+    side: int = 0  # of the bound, for a touch point
 
 
 @dataclass(frozen=True)
 class Structure:
-    """Arcs of the three joints, each sequence covering [0, tf] without gaps."""
+    """Arcs of the three joints, each sequence covering [0, tf] without gaps, and the touch
+    points of velocity bounds."""
 
     arcs: tuple[Arc, ...]
     tf: float
     objective: str = "time"
     grid_times: tuple[float, ...] = field(default=())
+    touches: tuple[Touch, ...] = field(default=())
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "arcs", tuple(sorted(self.arcs, key=lambda a: (a.joint, a.start))))
+        object.__setattr__(self, "touches", tuple(sorted(self.touches, key=lambda s: s.time)))
         for j in (1, 2, 3):
             _check_joint_sequence(self.joint_arcs(j), self.tf)
+        for s in self.touches:
+            if not 0 < s.time < self.tf or self.arc_at(s.joint, s.time).kind != "control-bound":
+                raise StructureError(f"a touch point of qd{s.joint} at t = {s.time:g} must lie inside a bang arc")
+
+    def arc_at(self, joint: int, t: float) -> Arc:
+        """The arc of ``joint`` that contains t (at a junction the later one)."""
+        arcs = self.joint_arcs(joint)
+        return next((a for a in arcs if a.start <= t < a.end), arcs[-1])
 
     @classmethod
     def clipped(cls, tf: float, objective: str) -> "Structure":
@@ -115,6 +141,8 @@ class Structure:
         for j in (1, 2, 3):
             arcs = self.joint_arcs(j)
             out += [Event(_event_kind(a, b), j, b.start, a, b) for a, b in zip(arcs[:-1], arcs[1:])]
+        out += [Event("touch", s.joint, s.time, self.arc_at(s.joint, s.time), self.arc_at(s.joint, s.time), s.side)
+                for s in self.touches]
         return sorted(out, key=lambda e: e.time)
 
     @property
@@ -129,12 +157,7 @@ class Structure:
 
     def law_at(self, t: float) -> tuple[str, str, str]:
         """Control law of each joint at time t (the arc containing t; at a junction the later one)."""
-        laws = []
-        for j in (1, 2, 3):
-            arcs = self.joint_arcs(j)
-            arc = next((a for a in arcs if a.start <= t < a.end), arcs[-1])
-            laws.append(arc.law)
-        return tuple(laws)
+        return tuple(self.arc_at(j, t).law for j in (1, 2, 3))
 
     def interval_laws(self) -> list[tuple[str, str, str]]:
         """The control laws on the intervals between consecutive switching points."""
@@ -155,11 +178,12 @@ class Structure:
             tuple(Arc(a.kind, a.joint, mapping[a.start], mapping[a.end], a.side) for a in self.arcs),
             tf,
             self.objective,
+            touches=tuple(Touch(s.joint, mapping[s.time], s.side) for s in self.touches),
         )
 
     def as_list(self) -> list[dict]:
-        """JSON-able arcs (kind, joint, start, end, side)."""
-        return [a.as_dict() for a in self.arcs]
+        """JSON-able arcs (kind, joint, start, end, side) and touch points (kind, joint, time, side)."""
+        return [a.as_dict() for a in self.arcs] + [s.as_dict() for s in self.touches]
 
 
 def _event_kind(before: Arc, after: Arc) -> str:
@@ -209,6 +233,12 @@ class Tolerances:
     control: float = 1e-3
 
 
+BRIDGING_TOLERANCES = Tolerances(gap_points=8, gap_depth=1e-3)
+"""Second try of the structure reader (the trade-off, :mod:`r3lib.hybrid`): close to the minimum time
+the collocation's qd leaves an active bound by 1e-5 to 3e-4 (relative) for up to 5 grid points
+in a row (Remark 4), which the default reader takes for two arcs with a free arc between."""
+
+
 def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
     """Index ranges [i, k] (inclusive) of consecutive True entries."""
     runs, start = [], None
@@ -236,11 +266,13 @@ def _bridge(runs: list[tuple[int, int]], closeness: np.ndarray, tol: Tolerances)
     return merged
 
 
-def constrained_runs(values: np.ndarray, bound: float, tol: Tolerances, what: str) -> list[tuple[int, int, int]]:
+def constrained_runs(values: np.ndarray, bound: float, tol: Tolerances, what: str,
+                     t: np.ndarray | None = None, touches: bool = False) -> list[tuple[int, int, int]]:
     """Grid-index ranges (first, last, side) where |values| is on ``bound``.
 
-    Raises StructureError for a bound met at a single grid point (a touch point)
-    or at the first or last grid point (the end points are fixed inside).
+    A bound met at a single grid point is a touch point: returned as (k, k, side) if
+    ``touches``, else a StructureError.  Raises StructureError for a bound met at the first
+    or last grid point (the end points are fixed inside).
     """
     dist = (bound - np.abs(values)) / bound
     out = []
@@ -248,10 +280,12 @@ def constrained_runs(values: np.ndarray, bound: float, tol: Tolerances, what: st
         on = (dist <= tol.state) & (np.sign(values) == side)
         closeness = np.where(np.sign(values) == side, dist, np.inf)
         for a, b in _bridge(_runs(on), closeness, tol):
-            if a == b:
-                raise StructureError(f"{what} touches its bound at a single grid point {a}: a touch point")
+            if a == b and not (touches and 0 < a < len(values) - 1):
+                raise StructureError(f"{what} touches its bound at a single grid point {a}: a touch point",
+                                     () if t is None else (t[a],))
             if a == 0 or b == len(values) - 1:
-                raise StructureError(f"{what} is on its bound at an end point of the motion")
+                raise StructureError(f"{what} is on its bound at an end point of the motion",
+                                     () if t is None else (t[a], t[b]))
             out.append((a, b, side))
     return sorted(out)
 
@@ -275,27 +309,29 @@ def _bang_segments(t, sat, lo, hi, t_end, joint) -> list[Arc]:
     """Bang-bang arcs of a time optimal control: saturated except at isolated grid points."""
     idx = range(lo, hi + 1)
     inner = [k for k in idx if sat[k] == 0 and lo < k < hi]
-    for k0, k1 in zip(inner[:-1], inner[1:]):
-        if k1 == k0 + 1:
-            raise StructureError(
-                f"u{joint} lies between its bounds at consecutive grid points t = {t[k0]:.4g}, {t[k1]:.4g}: "
-                "a singular arc or a cluster of switches the grid does not resolve"
-            )
+    pairs = [(k0, k1) for k0, k1 in zip(inner[:-1], inner[1:]) if k1 == k0 + 1]
+    if pairs:
+        k0, k1 = pairs[0]
+        raise StructureError(
+            f"u{joint} lies between its bounds at consecutive grid points t = {t[k0]:.4g}, {t[k1]:.4g}: "
+            "a singular arc or a cluster of switches the grid does not resolve",
+            sorted({t[k] for pair in pairs for k in pair}),
+        )
     signs = [(k, sat[k]) for k in idx if sat[k] != 0]
     if not signs:
-        raise StructureError(f"u{joint} never reaches a bound on [{t[lo]:.4g}, {t_end:.4g}]")
-    arcs, start, side, prev_k = [], t[lo], signs[0][1], signs[0][0]
+        raise StructureError(f"u{joint} never reaches a bound on [{t[lo]:.4g}, {t_end:.4g}]", (t[lo], t_end))
+    arcs, start, side, prev_k, clusters = [], t[lo], signs[0][1], signs[0][0], []
     for k, s in signs[1:]:
         if s != side:
             switch_k = prev_k + 1  # first grid point off the old bound (Table 2's convention)
             if arcs and switch_k - _index(t, arcs[-1].end) <= 2:
-                raise StructureError(
-                    f"u{joint} switches twice within two grid intervals near t = {t[switch_k]:.4g}: "
-                    "a cluster of switches"
-                )
+                clusters += [arcs[-1].end, t[switch_k]]
             arcs.append(Arc("control-bound", joint, start, t[switch_k], side))
             start, side = t[switch_k], s
         prev_k = k
+    if clusters:
+        raise StructureError(f"u{joint} switches twice within two grid intervals near t = {clusters[1]:.4g}: "
+                             "a cluster of switches", clusters)
     arcs.append(Arc("control-bound", joint, start, t_end, side))
     return arcs
 
@@ -320,7 +356,8 @@ def _saturation_segments(t, sat, lo, hi, t_end, joint) -> list[Arc]:
         if a == b and lo < a < hi:
             continue
         if np.any(sat[a : b + 1] != sat[a]):
-            raise StructureError(f"u{joint} goes from one bound to the other at t = {t[a]:.4g} without a free arc")
+            raise StructureError(f"u{joint} goes from one bound to the other at t = {t[a]:.4g} without a free arc",
+                                 (t[a],))
         t_a = start if a == lo else t[a]
         t_b = t_end if b == hi else t[b + 1]
         if t_b <= t_a:  # saturated at the final grid point only: a short arc ending at tf
@@ -334,28 +371,38 @@ def _saturation_segments(t, sat, lo, hi, t_end, joint) -> list[Arc]:
     return arcs
 
 
-def _joint_arcs(sol, joint: int, tol: Tolerances) -> list[Arc]:
-    """All arcs of one joint (1..3): state constrained ones from the states, the rest from u."""
+def _joint_arcs(sol, joint: int, tol: Tolerances) -> tuple[list[Arc], list[int]]:
+    """All arcs of one joint (1..3): state constrained ones from the states, the rest from u;
+    and the grid indices of its velocity touch points (minimum time only)."""
     problem = sol.problem
     t, j = sol.t, joint - 1
     runs = []
     if problem.qd_max is not None:
         runs += [(a, b, s, "velocity-bound") for a, b, s in
-                 constrained_runs(sol.x[:, 3 + j], problem.qd_max[j], tol, f"qd{joint}")]
+                 constrained_runs(sol.x[:, 3 + j], problem.qd_max[j], tol, f"qd{joint}", t,
+                                  touches=problem.objective == "time")]
     if problem.q_max is not None:
         runs += [(a, b, s, "angle-bound") for a, b, s in
-                 constrained_runs(sol.x[:, j], problem.q_max[j], tol, f"q{joint}")]
+                 constrained_runs(sol.x[:, j], problem.q_max[j], tol, f"q{joint}", t)]
     runs.sort()
     _check_separation([(a, b, s) for a, b, s, _ in runs], f"joint {joint}")
+    touches = [a for a, b, _, _ in runs if a == b]
     arcs, lo = [], 0
-    for a, b, side, kind in runs:
+    for a, b, side, kind in (r for r in runs if r[0] < r[1]):
         arcs += _control_segments(t, sol.u[:, j], problem.umax, lo, a - 1, t[a], tol, joint, problem.objective)
         exit_k = b + 1  # first grid point off the bound
         arcs.append(Arc(kind, joint, t[a], t[exit_k], side))
         lo = exit_k
     n = len(t) - 1
     arcs += _control_segments(t, sol.u[:, j], problem.umax, lo, n, t[n], tol, joint, problem.objective)
-    return arcs
+    return arcs, touches
+
+
+def touch_time(t: np.ndarray, qd: np.ndarray, k: int) -> float:
+    """Sub-grid estimate of a touch point at grid point k: the vertex of the parabola through
+    |qd| at k - 1, k, k + 1, kept inside [t[k-1], t[k+1]]."""
+    (a, b, _) = np.polyfit(t[k - 1 : k + 2], np.abs(qd[k - 1 : k + 2]), 2)
+    return float(np.clip(-b / (2 * a), t[k - 1], t[k + 1])) if a < 0 else float(t[k])
 
 
 def read_structure(sol, tol: Tolerances | None = None) -> Structure:
@@ -367,15 +414,19 @@ def read_structure(sol, tol: Tolerances | None = None) -> Structure:
     StructureError naming what it met when the structure is not clear.
     """
     tol = tol or Tolerances()
-    per_joint = [_joint_arcs(sol, j, tol) for j in (1, 2, 3)]
-    grid = Structure(tuple(a for arcs in per_joint for a in arcs), float(sol.tf), sol.problem.objective)
+    read = [_joint_arcs(sol, j, tol) for j in (1, 2, 3)]
+    per_joint = [arcs for arcs, _ in read]
+    touch_points = [(j, k, int(np.sign(sol.x[k, 2 + j]))) for j, (_, ks) in zip((1, 2, 3), read) for k in ks]
+    grid = Structure(tuple(a for arcs in per_joint for a in arcs), float(sol.tf), sol.problem.objective,
+                     touches=tuple(Touch(j, float(sol.t[k]), s) for j, k, s in touch_points))
+    touches = tuple(Touch(j, touch_time(sol.t, sol.x[:, 2 + j], k), s) for j, k, s in touch_points)
     refined = []
     for arcs in per_joint:
         times = [refined_time(sol, a, b) for a, b in zip(arcs[:-1], arcs[1:])]
         bounds = [0.0] + times + [float(sol.tf)]
         refined += [Arc(a.kind, a.joint, lo, hi, a.side) for a, lo, hi in zip(arcs, bounds[:-1], bounds[1:])]
     structure = Structure(tuple(refined), float(sol.tf), sol.problem.objective,
-                          grid_times=tuple(grid.switching_times))
+                          grid_times=tuple(grid.switching_times), touches=touches)
     _check_distinct_events(structure, sol.t)
     return structure
 
@@ -444,5 +495,5 @@ def _check_distinct_events(structure: Structure, t: np.ndarray) -> None:
         if b.time - a.time < 1e-3 * h:
             raise StructureError(
                 f"the {a.kind} of joint {a.joint} and the {b.kind} of joint {b.joint} fall together at "
-                f"t = {a.time:.4g}: their order is not resolved by the grid"
+                f"t = {a.time:.4g}: their order is not resolved by the grid", (a.time, b.time)
             )

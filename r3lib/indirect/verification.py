@@ -146,6 +146,8 @@ def _nu_eta_gap(layout: Layout, nus: np.ndarray, traj: Trajectory) -> float:
     gaps = [0.0]
     events = layout.structure.events
     for n, i in enumerate(layout.entries):
+        if events[i].kind != "entry":
+            continue
         first = np.flatnonzero(traj.interval == i + 1)[0]
         gaps.append(abs(nus[n] - traj.eta[first, events[i].joint - 1]))
     return float(max(gaps))

@@ -15,7 +15,8 @@ import numpy as np
 from ..collocation import CollocationSolution, refine, solve_collocation
 from ..errors import ConvergenceError, StructureError
 from ..hybrid import HybridResult, hybrid
-from ..indirect import NewtonOptions, Tolerances
+from ..indirect import NewtonOptions
+from ..indirect.structure import BRIDGING_TOLERANCES
 from ..problem import Problem
 
 
@@ -50,12 +51,6 @@ class TradeoffShootingPoint:
                 "active_velocity_bounds": list(self.active_velocity_bounds),
                 "structure": self.result.shooting.structure.as_list(),
                 "verification": self.result.as_dict()["shooting"]["verification"]}
-
-
-BRIDGING_TOLERANCES = Tolerances(gap_points=8, gap_depth=1e-3)
-"""Second try of the structure reader in :func:`tradeoff_shooting`: close to the minimum time
-the collocation's qd leaves an active bound by 1e-5 to 3e-4 (relative) for up to 5 grid points
-in a row (Remark 4), which the default reader takes for two arcs with a free arc between."""
 
 
 def _tradeoff_point(problem: Problem, guess: CollocationSolution, grids, nodes: int, options: NewtonOptions,

@@ -1,0 +1,123 @@
+"""Benchmark of the hybrid method on random maneuvers (issue 10): how many it certifies, and why not the rest.
+
+A seeded random set of rest-to-rest maneuvers of the Manutec r3: angles drawn
+uniformly within 0.7 of each angle bound (|q_i| <= 0.7 q_i,max), loads uniform
+in 0 to 15 kg, |u| <= 7.5 V (every fourth maneuver at 6 V).  Each maneuver is
+solved for minimum time, and for minimum energy at tf = 1.1 t_min (t_min from
+the minimum-time outcome), by :func:`r3lib.hybrid.solve`.  Prints the count in
+each outcome class (certified, and uncertified by the first reason), seconds per
+maneuver, and the largest gap between a certified tf and its finest collocation.
+
+Every finished maneuver is appended to ``OUT/results.jsonl`` at once; a rerun
+with the same arguments computes only the missing ones.
+
+Run: ``.venv/bin/python benchmarks/maneuvers.py [--count 60] [--seed 1] [--out benchmarks/out/maneuvers]``.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from collections import Counter
+from pathlib import Path
+
+import numpy as np
+
+from r3lib.errors import ConvergenceError
+from r3lib.hybrid import Outcome, solve
+from r3lib.model import Q_MAX
+from r3lib.problem import Problem
+
+REASONS = (
+    ("angle bound", "angle"),
+    ("touch point", "touch point"),
+    ("control between its bounds (singular arc or unresolved cluster)", "lies between its bounds"),
+    ("cluster of switches", "cluster of switches"),
+    ("state equations do not fix the times", "do not fix the times"),
+    ("events not resolved by the grid", "fall together"),
+    ("Newton did not converge", "Newton"),
+    ("verification failed", "violates the necessary conditions"),
+    ("collocation failed", "collocation failed"),
+)
+"""Outcome classes of an uncertified maneuver: (label, a phrase of the first attempt's reason)."""
+
+
+def maneuvers(count: int, seed: int) -> list[dict]:
+    """The seeded random set."""
+    rng = np.random.default_rng(seed)
+    bound = 0.7 * np.array(Q_MAX)
+    return [{"q0": rng.uniform(-bound, bound).round(3).tolist(), "qf": rng.uniform(-bound, bound).round(3).tolist(),
+             "load": round(float(rng.uniform(0.0, 15.0)), 2), "umax": 6.0 if k % 4 == 3 else 7.5}
+            for k in range(count)]
+
+
+def classify(outcome: Outcome) -> str:
+    if outcome.certified:
+        return "certified"
+    first = outcome.attempts[0] if outcome.attempts else ""
+    return next((label for label, phrase in REASONS if phrase in first), "other: " + first[:60])
+
+
+def run_one(m: dict, objective: str, tf: float | None) -> dict:
+    problem = Problem(m["q0"], m["qf"], objective=objective, tf=tf, load=m["load"], umax=m["umax"])
+    start = time.perf_counter()
+    try:
+        outcome = solve(problem)
+        row = {"class": classify(outcome), "tf": outcome.tf, "certified": outcome.certified,
+               "collocation_tf": float(outcome.finest.tf), "objective_value": outcome.objective,
+               "reason": outcome.reason}
+    except (ConvergenceError, ValueError) as err:
+        row = {"class": f"no result: {type(err).__name__}", "certified": False, "reason": str(err)}
+    return {**m, "objective": objective, "seconds": time.perf_counter() - start, **row}
+
+
+def load(path: Path) -> dict:
+    done = {}
+    if path.exists():
+        for line in path.read_text().splitlines():
+            row = json.loads(line)
+            done[(json.dumps([row["q0"], row["qf"], row["load"], row["umax"]]), row["objective"])] = row
+    return done
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--count", type=int, default=60)
+    parser.add_argument("--seed", type=int, default=1)
+    parser.add_argument("--out", type=Path, default=Path("benchmarks/out/maneuvers"))
+    args = parser.parse_args()
+    args.out.mkdir(parents=True, exist_ok=True)
+    path = args.out / "results.jsonl"
+    done = load(path)
+    rows = []
+    for k, m in enumerate(maneuvers(args.count, args.seed)):
+        key = json.dumps([m["q0"], m["qf"], m["load"], m["umax"]])
+        for objective in ("time", "energy"):
+            if (key, objective) not in done:
+                t_min = done[(key, "time")].get("tf") if objective == "energy" else None
+                if objective == "energy" and t_min is None:
+                    continue  # no minimum time, no energy problem
+                row = run_one(m, objective, None if t_min is None else 1.1 * t_min)
+                with path.open("a") as fh:
+                    fh.write(json.dumps(row) + "\n")
+                done[(key, objective)] = row
+                print(f"{k:3d} {objective:6s} {row['class']:40s} {row['seconds']:6.1f} s", flush=True)
+            rows.append(done[(key, objective)])
+    report(rows)
+
+
+def report(rows: list[dict]) -> None:
+    for objective in ("time", "energy"):
+        mine = [r for r in rows if r["objective"] == objective]
+        print(f"\n== {objective}: {len(mine)} maneuvers ==")
+        for label, n in Counter(r["class"] for r in mine).most_common():
+            print(f"{n:4d}  {label}")
+        seconds = np.array([r["seconds"] for r in mine])
+        print(f"seconds per maneuver: median {np.median(seconds):.1f}, max {seconds.max():.1f}")
+        gaps = [abs(r["collocation_tf"] - r["tf"]) / r["tf"] for r in mine if r["certified"] and objective == "time"]
+        if gaps:
+            print(f"largest relative gap certified tf vs finest collocation: {max(gaps):.2e}")
+
+
+if __name__ == "__main__":
+    main()
