@@ -32,9 +32,10 @@ $(MATHJAX):
 	mkdir -p _mathjax
 	cp -r .mathjax/node_modules/mathjax/es5 _mathjax/mathjax
 
-# Unit tests of r3lib and nbval on every chapter notebook.
+# Unit tests of r3lib and nbval on every chapter notebook, on two processes (a test file stays on one,
+# so that the cells of a notebook run in order in one kernel).
 test: venv
-	$(BIN)/python -m pytest tests book --nbval --nbval-current-env --nbval-sanitize-with tests/nbval_sanitize.cfg -v
+	$(BIN)/python -m pytest tests book -n 2 --dist loadfile --nbval --nbval-current-env --nbval-sanitize-with tests/nbval_sanitize.cfg -v
 
 unit: venv
 	$(BIN)/python -m pytest tests
