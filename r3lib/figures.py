@@ -252,6 +252,94 @@ def figure6(robot: Robot, t, q_of_t: Callable | np.ndarray, trajectories: Mappin
     return fig
 
 
+def draw_robot_top(ax, robot: Robot, q, *, label: str | None = None, **style) -> Figure:
+    """Draw the robot at angles q into the 2D axes ``ax`` seen from above: the
+    projections of arm 2 and arm 3 on the floor plane (x0, y0)."""
+    points = arm_points(robot, q)[:, :2]
+    arm_style = {**ARM_STYLE, **style}
+    ax.plot(*points.T, gid="arm_top", label=label, **arm_style)
+    ax.scatter(*points[:2].T, s=30, color=JOINT_COLOR, gid="joints_top", alpha=arm_style["alpha"], zorder=3)
+    ax.scatter(*points[2], s=45, facecolor="white", edgecolor=arm_style["color"], linewidth=1.5,
+               gid="tip_top", alpha=arm_style["alpha"], zorder=3)
+    return ax.figure
+
+
+def _style_top(ax, robot: Robot, start, end, points: np.ndarray, margin: float = 0.1) -> None:
+    """Equal axes around ``points`` (x0, y0), the base marked, A and B next to the tip."""
+    ax.plot([0.0], [0.0], "s", color="0.55", ms=9, gid="base_top", zorder=1)
+    for name, q in (("A", start), ("B", end)):
+        x, y = robot.tip_position(q)[:2]
+        ax.text(x + 0.04, y + 0.04, name, fontsize=12, fontweight="bold", gid=f"label_top_{name}")
+    lo, hi = points.min(axis=0) - margin, points.max(axis=0) + margin
+    ax.set_xlim(lo[0], hi[0])
+    ax.set_ylim(lo[1], hi[1])
+    ax.set_aspect("equal", adjustable="box")
+    ax.set_xlabel("x0 [m]")
+    ax.set_ylabel("y0 [m]")
+    ax.set_title("top view", fontsize=10)
+    ax.grid(alpha=0.3)
+
+
+def draw_snapshots_top(ax, robot: Robot, t, q_of_t: Callable | np.ndarray, n: int = 5) -> Figure:
+    """The snapshots and tip path of :func:`draw_snapshots`, seen from above (2D axes ``ax``)."""
+    t = np.asarray(t, dtype=float)
+    times = snapshot_times(t, n)
+    path = _tip_curve(robot, _sample_path(t, q_of_t, t))[:, :2]
+    snaps = _sample_path(t, q_of_t, times)
+    for i, q in enumerate(snaps):
+        draw_robot_top(ax, robot, q, alpha=0.35 + 0.65 * i / (n - 1))
+    ax.plot(*path.T, color="tab:red", linewidth=1.5, gid="tip_path_top")
+    points = np.vstack([path] + [arm_points(robot, q)[:, :2] for q in snaps])
+    _style_top(ax, robot, snaps[0], snaps[-1], points)
+    return ax.figure
+
+
+def draw_tip_comparison_top(ax, robot: Robot, trajectories: Mapping[str, np.ndarray],
+                            styles: Mapping[str, dict] | None = None) -> Figure:
+    """The tip paths of :func:`draw_tip_comparison`, seen from above (2D axes ``ax``)."""
+    if not trajectories:
+        raise ValueError("need at least one trajectory")
+    styles = styles or {}
+    first = np.asarray(next(iter(trajectories.values())), dtype=float)
+    for q in (first[0], first[-1]):
+        draw_robot_top(ax, robot, q, color="0.6", alpha=0.6)
+    curves = []
+    for label, q in trajectories.items():
+        curve = _tip_curve(robot, q)[:, :2]
+        ax.plot(*curve.T, label=label, gid="tip_path_top", **styles.get(label, {}))
+        curves.append(curve)
+    points = np.vstack(curves + [arm_points(robot, q)[:, :2] for q in (first[0], first[-1])])
+    _style_top(ax, robot, first[0], first[-1], points)
+    return ax.figure
+
+
+def _with_top_view(width: float = 12.0, height: float = 5.0):
+    """A figure with a 3D axes (left, camera :data:`VIEW`) and a 2D top view (right)."""
+    fig = Figure(figsize=(width, height), dpi=FIGURE_DPI, layout="constrained")
+    grid = fig.add_gridspec(1, 2, width_ratios=(1.35, 1.0))
+    ax3 = fig.add_subplot(grid[0], projection="3d")
+    _style_axes(ax3)
+    return fig, ax3, fig.add_subplot(grid[1])
+
+
+def snapshots_top_view_figure(robot: Robot, t, q_of_t: Callable | np.ndarray, n: int = 5) -> Figure:
+    """:func:`snapshots_figure` (left) with the same snapshots seen from above (right):
+    in 3D the snapshots overlap, from above they fan out with q1."""
+    fig, ax3, top = _with_top_view()
+    draw_snapshots(ax3, robot, t, q_of_t, n)
+    draw_snapshots_top(top, robot, t, q_of_t, n)
+    return fig
+
+
+def tip_paths_top_view_figure(robot: Robot, trajectories: Mapping[str, np.ndarray],
+                              styles: Mapping[str, dict] | None = None) -> Figure:
+    """:func:`tip_paths_figure` (left) with the tip paths seen from above (right)."""
+    fig, ax3, top = _with_top_view()
+    draw_tip_comparison(ax3, robot, trajectories, styles)
+    draw_tip_comparison_top(top, robot, trajectories, styles)
+    return fig
+
+
 def _arrow(ax, start: np.ndarray, direction: np.ndarray, name: str, color: str, length: float = 0.35) -> None:
     ax.quiver(*start, *(length * direction), color=color, linewidth=2, arrow_length_ratio=0.2, gid=f"axis_{name}")
     ax.text(*(start + 1.12 * length * direction), name, color=color, fontsize=11, fontweight="bold")

@@ -11,7 +11,7 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 from matplotlib.figure import Figure
 
-from . import figures
+from . import animation, figures
 from .objectives import ROWS, Motion, TradeoffPoint
 
 LINE_STYLES = {
@@ -25,6 +25,14 @@ LINE_STYLES = {
 
 VARIABLES = (("q", 0, "rad"), ("qd", 3, "rad/s"), ("u", None, "V"))
 """Rows of Figure 5: angles, velocities, controls."""
+
+SYMBOLS = {"q": "q_{%d}", "qd": r"\dot q_{%d}", "u": "u_{%d}"}
+"""Mathtext symbols of the Figure 5 rows."""
+
+
+def variable_label(var: str, joint: int, unit: str) -> str:
+    """Axis label of a Figure 5 panel (joint counted from 1), e.g. the velocity of joint 1 with unit rad/s."""
+    return f"${SYMBOLS[var] % joint}$ [{unit}]"
 
 
 def _panel_values(motion: Motion, row: str, joint: int) -> np.ndarray:
@@ -51,7 +59,7 @@ def figure5(motions: Mapping[str, Motion], bounds: Mapping[str, Sequence[float]]
             if bounds and var in bounds:
                 for s in (1, -1):
                     ax.axhline(s * bounds[var][j], color="0.6", linewidth=0.6, gid="bound")
-            ax.set_ylabel(f"{'qdot' if var == 'qd' else var}{j + 1} [{unit}]")
+            ax.set_ylabel(variable_label(var, j + 1, unit))
             if r == 2:
                 ax.set_xlabel("t [s]")
     axes[0, 0].legend(fontsize=7, loc="best")
@@ -65,17 +73,28 @@ def _increasing(motion: Motion) -> tuple[np.ndarray, np.ndarray]:
 
 
 def figure6_snapshots(motion: Motion) -> Figure:
-    """Five snapshots at t = i tf / 4 of a motion and its tip path (paper Fig. 6, left)."""
+    """Five snapshots at t = i tf / 4 of a motion and its tip path (paper Fig. 6, left),
+    in 3D and seen from above."""
     t, q = _increasing(motion)
-    return figures.snapshots_figure(motion.problem.robot, t, q, n=5)
+    return figures.snapshots_top_view_figure(motion.problem.robot, t, q, n=5)
 
 
 def figure6_tip_paths(motions: Mapping[str, Motion]) -> Figure:
-    """The tip paths of the motions, with the paper's line styles (paper Fig. 6, right)."""
+    """The tip paths of the motions, with the paper's line styles (paper Fig. 6, right),
+    in 3D and seen from above."""
     first = next(iter(motions.values()))
     trajectories = {name: m.x[:, :3] for name, m in motions.items()}
     styles = {name: LINE_STYLES[name] for name in motions}
-    return figures.tip_paths_figure(first.problem.robot, trajectories, styles)
+    return figures.tip_paths_top_view_figure(first.problem.robot, trajectories, styles)
+
+
+def figure6_animation(motions: Mapping[str, Motion], frames: int = 40):
+    """The motions of Fig. 6 moving, overlaid in 3D and from above, with the paper's
+    line styles (:func:`r3lib.animation.animate`); a FuncAnimation."""
+    first = next(iter(motions.values()))
+    paths = {name: _increasing(m) for name, m in motions.items()}
+    styles = {name: LINE_STYLES[name] for name in motions}
+    return animation.animate(first.problem.robot, paths, styles, frames=frames)
 
 
 def tradeoff_figure(points: Sequence[TradeoffPoint], t_min: float, qd_max: Sequence[float],
@@ -97,13 +116,13 @@ def tradeoff_figure(points: Sequence[TradeoffPoint], t_min: float, qd_max: Seque
         ax_e.plot([1.0], [energy_at_min_time], "*", ms=12, color="black", gid="energy_min_time",
                   label="along the minimum-time motion")
         ax_e.legend(fontsize=8)
-    ax_e.set_xlabel("tf / minimum time")
-    ax_e.set_ylabel("minimum energy J2 [V^2 s]")
+    ax_e.set_xlabel(r"$t_f$ / minimum time")
+    ax_e.set_ylabel(r"minimum energy $J_2$ [V$^2$ s]")
     peaks = np.array([p.peak_velocity for p in points]) / np.asarray(qd_max)
     for j in range(3):
-        ax_v.plot(x, peaks[:, j], "o-", label=f"max |qdot{j + 1}| / {qd_max[j]:g}", gid=f"peak_qd{j + 1}")
+        ax_v.plot(x, peaks[:, j], "o-", label=rf"max $|\dot q_{j + 1}|$ / {qd_max[j]:g} rad/s", gid=f"peak_qd{j + 1}")
     ax_v.axhline(1.0, color="0.5", linewidth=0.8)
-    ax_v.set_xlabel("tf / minimum time")
+    ax_v.set_xlabel(r"$t_f$ / minimum time")
     ax_v.set_ylabel("peak velocity / bound")
     ax_v.legend(fontsize=8)
     return fig

@@ -16,13 +16,13 @@ from .shooting import ShootingSolution, collocation_adjoints
 from .structure import Structure
 
 ARC_STYLE = {
-    ("control-bound", 1): ("tab:red", "u = +u_max"),
-    ("control-bound", -1): ("tab:blue", "u = -u_max"),
-    ("velocity-bound", 1): ("tab:orange", "qd on upper bound"),
-    ("velocity-bound", -1): ("tab:cyan", "qd on lower bound"),
-    ("angle-bound", 1): ("tab:purple", "q on upper bound"),
-    ("angle-bound", -1): ("tab:pink", "q on lower bound"),
-    ("free", 0): ("0.8", "u inside its bounds"),
+    ("control-bound", 1): ("tab:red", r"$u_i = +u_{max}$"),
+    ("control-bound", -1): ("tab:blue", r"$u_i = -u_{max}$"),
+    ("velocity-bound", 1): ("tab:orange", r"$\dot q_i = +\dot q_{i,max}$"),
+    ("velocity-bound", -1): ("tab:cyan", r"$\dot q_i = -\dot q_{i,max}$"),
+    ("angle-bound", 1): ("tab:purple", r"$q_i = +q_{i,max}$"),
+    ("angle-bound", -1): ("tab:pink", r"$q_i = -q_{i,max}$"),
+    ("free", 0): ("0.8", r"$|u_i| < u_{max}$"),
 }
 """Colour and legend label of each kind of arc (kind, side) in Fig. 4."""
 
@@ -31,9 +31,40 @@ ARC_COLORS = {key: color for key, (color, _) in ARC_STYLE.items()}
 _ROWS = (
     ("qd", r"$\dot q_{%d}$ [rad/s]"),
     ("u", r"$u_{%d}$ [V]"),
-    ("lam1", r"$\lambda_{%d}$"),
-    ("lam2", r"$\lambda_{%d}$"),
+    ("lam1", r"$\lambda_{%d}$ [%s]"),
+    ("lam2", r"$\lambda_{%d}$ [%s]"),
 )
+
+HAMILTONIAN_UNITS = {"time": "", "energy": r"V^2", "power": r"rad^2\,V^2/s^2"}
+"""Units of H (eq. 16) per objective: the integrand's (J1 = tf: H = -1 is dimensionless, eq. 25)."""
+
+MIN_RELATIVE_RANGE = 0.1
+"""Smallest y range of an adjoint panel, relative to the largest |value| drawn in it."""
+
+
+def adjoint_units(objective: str) -> tuple[str, str]:
+    """Mathtext units of lambda_1..3 (adjoints of q) and lambda_4..6 (of qd).
+
+    H = lambda_q^T qd + lambda_qd^T qdd + L has the units of L, so lambda_q has
+    those of L times s/rad and lambda_qd those of L times s^2/rad: for the
+    minimum time (H = -1 dimensionless) s/rad and s^2/rad.
+    """
+    if objective not in HAMILTONIAN_UNITS:
+        raise ValueError(f"unknown objective {objective!r}: expected one of {tuple(HAMILTONIAN_UNITS)}")
+    h = HAMILTONIAN_UNITS[objective]
+    prefix = h + r"\," if h else ""
+    return rf"${prefix}\mathrm{{s/rad}}$", rf"${prefix}\mathrm{{s^2/rad}}$"
+
+
+def readable_range(ax, values: list[np.ndarray], fraction: float = MIN_RELATIVE_RANGE) -> None:
+    """Widen the y range to at least ``fraction`` of the largest |value| (centred on the
+    data), so that a tiny gap (lambda_1: 2e-4 relative) is not blown up to full height."""
+    data = np.concatenate([np.ravel(v) for v in values])
+    lo, hi = float(np.min(data)), float(np.max(data))
+    need = fraction * float(np.max(np.abs(data)))
+    if hi - lo < need:
+        mid = (lo + hi) / 2
+        ax.set_ylim(mid - need / 2, mid + need / 2)
 
 
 def _shooting_rows(sol: ShootingSolution) -> dict:
@@ -55,18 +86,26 @@ def figure3(colloc, shooting: ShootingSolution, show_bdd: bool = True) -> Figure
     shoot_rows = _shooting_rows(shooting)
     raw = _collocation_rows(colloc, colloc.costate)
     bdd = _collocation_rows(colloc, collocation_adjoints(colloc, shooting.structure)[0])
+    units = dict(zip(("lam1", "lam2"), adjoint_units(shooting.problem.objective)))
     for r, (key, label) in enumerate(_ROWS):
+        adjoint = key.startswith("lam")
         for j in range(3):
             ax = axes[r, j]
+            drawn = [raw[key][:, j], shoot_rows[key][:, j]]
             ax.plot(colloc.t, raw[key][:, j], "-.", color="tab:blue", lw=1.2, gid="collocation",
-                    label="collocation (81 points)" + (" , estimate of lambda~" if key.startswith("lam") else ""))
-            if show_bdd and key.startswith("lam"):
+                    label=f"collocation ({len(colloc.t)} points)" + (r", estimate $\tilde\lambda$" if adjoint else ""))
+            if show_bdd and adjoint:
                 ax.plot(colloc.t, bdd[key][:, j], ":", color="tab:green", lw=2.2, gid="collocation-bdd",
-                        label="estimate converted to BDD (Remark 5)")
+                        label=r"$\tilde\lambda$ converted to BDD (Remark 5)")
+                drawn.append(bdd[key][:, j])
             ax.plot(shooting.trajectory.t, shoot_rows[key][:, j], "-", color="black", lw=1.0, gid="shooting",
-                    label="multiple shooting")
+                    label=r"multiple shooting, $\lambda$ (BDD)" if adjoint else "multiple shooting")
             index = j + 1 + (3 if key == "lam2" else 0)
-            ax.set_ylabel(label % index)
+            if adjoint:
+                ax.set_ylabel(label % (index, units[key]))
+                readable_range(ax, drawn)
+            else:
+                ax.set_ylabel(label % index)
             ax.grid(alpha=0.3)
             if r == len(_ROWS) - 1:
                 ax.set_xlabel("t [s]")
@@ -99,14 +138,59 @@ def figure4(structure: Structure, title: str | None = None) -> Figure:
     return fig
 
 
+OVERLAY_ROWS = (("estimated", 0.5, 0.18), ("final", 1.0, -0.18))
+"""Fig. 4 overlay: (which structure, bar alpha, offset of its bar from the joint's row)."""
+
+
+def _arc_bars(ax, structure: Structure, alpha: float, offset: float, half_height: float) -> set:
+    """One bar per arc of ``structure`` in the row of its joint, shifted by ``offset``; the kinds drawn."""
+    seen = set()
+    for arc in structure.arcs:
+        key = (arc.kind, arc.side)
+        y = 3 - arc.joint + offset
+        ax.broken_barh([(arc.start, arc.end - arc.start)], (y - half_height, 2 * half_height),
+                       facecolors=ARC_COLORS[key], alpha=alpha, edgecolor="black", linewidth=0.5,
+                       gid=f"arc:{arc.kind}:{arc.side}")
+        seen.add(key)
+    return seen
+
+
+def figure4_overlay(estimated: Structure, final: Structure, title: str | None = None) -> Figure:
+    """Paper Fig. 4 with both structures in one axes: per joint the estimated arcs
+    (upper, light) above the final ones (lower), and the final switching points
+    numbered 1 to NS in time order, as the columns of Table 2."""
+    if estimated.ns != final.ns:
+        raise ValueError(f"the structures differ: {estimated.ns} estimated against {final.ns} final switching points")
+    fig = Figure(figsize=(10, 3.8), layout="constrained")
+    ax = fig.add_subplot()
+    seen = set()
+    for (which, alpha, offset), structure in zip(OVERLAY_ROWS, (estimated, final)):
+        seen |= _arc_bars(ax, structure, alpha, offset, 0.15)
+    for n, t in enumerate(final.switching_times, start=1):
+        ax.axvline(t, color="0.3", lw=0.6, ls=":", gid="switch")
+        ax.text(t, 2.62, str(n), ha="center", va="bottom", fontsize=9, fontweight="bold", gid=f"point:{n}")
+    ticks = [3 - j + off for j in (1, 2, 3) for _, _, off in OVERLAY_ROWS]
+    ax.set_yticks(ticks, [f"joint {j}, {which}" for j in (1, 2, 3) for which, _, _ in OVERLAY_ROWS], fontsize=8)
+    ax.set_ylim(-0.45, 2.85)
+    ax.set_xlim(0, max(estimated.tf, final.tf))
+    ax.set_xlabel("t [s]")
+    if title:
+        ax.set_title(title, fontsize=10)
+    handles = [Patch(facecolor=color, edgecolor="black", label=label)
+               for k, (color, label) in ARC_STYLE.items() if k in seen]
+    ax.legend(handles=handles, loc="upper center", bbox_to_anchor=(0.5, -0.2), ncols=len(handles), fontsize=9)
+    return fig
+
+
 def hamiltonian_figure(sol: ShootingSolution) -> Figure:
     """H + 1 along the shooting solution (zero for the minimum-time motion, eq. 25)."""
     fig = Figure(figsize=(7, 2.6), layout="constrained")
     ax = fig.add_subplot()
-    ref = -1.0 if sol.problem.objective == "time" else float(np.mean(sol.trajectory.H))
+    time = sol.problem.objective == "time"
+    ref = -1.0 if time else float(np.mean(sol.trajectory.H))
     ax.plot(sol.trajectory.t, sol.trajectory.H - ref, lw=0.8, gid="hamiltonian")
     ax.set_xlabel("t [s]")
-    ax.set_ylabel("H - H_ref")
+    ax.set_ylabel(r"$H(t) + 1$" if time else r"$H(t) - \bar H$ (mean)")
     ax.grid(alpha=0.3)
     return fig
 

@@ -162,3 +162,83 @@ def test_crossings_figure_has_one_column_per_crossing():
     assert np.allclose(ratio[np.isfinite(ratio)], -10.0)
     with pytest.raises(ValueError):
         crossings_figure(sol, [])
+
+
+def test_top_view_shows_the_snapshots_from_above(robot):
+    t, q = motion()
+    fig = figures.snapshots_top_view_figure(robot, t, q, n=5)
+    ax3, top = fig.axes
+    assert sum(line.get_gid() == "arm" for line in ax3.lines) == 5
+    arms = [line for line in top.lines if line.get_gid() == "arm_top"]
+    assert len(arms) == 5
+    for arm, s in zip(arms, 0.5 * np.arange(5) / 4):
+        q_s = [np.interp(s, t, q[:, i]) for i in range(3)]
+        assert np.allclose(np.column_stack(arm.get_data())[-1], robot.tip_position(q_s)[:2], atol=1e-12)
+    (path,) = [line for line in top.lines if line.get_gid() == "tip_path_top"]
+    assert np.allclose(np.column_stack(path.get_data()), [robot.tip_position(row)[:2] for row in q], atol=1e-14)
+    assert top.get_aspect() == 1.0  # equal axes: lengths drawn true
+
+
+def test_tip_paths_top_view(robot):
+    t, q = motion()
+    other = q.copy()
+    other[:, 0] *= 0.8
+    fig = figures.tip_paths_top_view_figure(robot, {"a": q, "b": other}, {"b": {"linestyle": "--"}})
+    top = fig.axes[1]
+    paths = [line for line in top.lines if line.get_gid() == "tip_path_top"]
+    assert [p.get_label() for p in paths] == ["a", "b"] and paths[1].get_linestyle() == "--"
+    with pytest.raises(ValueError, match="at least one trajectory"):
+        figures.draw_tip_comparison_top(top, robot, {})
+
+
+def test_animation_frames_draw_the_robot_at_the_frame_times(robot):
+    from r3lib import animation
+
+    t, q = motion()
+    slow_t = np.linspace(0.0, 0.6, 31)
+    slow_q = np.column_stack([np.interp(slow_t / 0.6 * 0.5, t, q[:, i]) for i in range(3)])
+    anim = animation.animate(robot, {"fast": (t, q), "slow": (slow_t, slow_q)}, {"slow": {"color": "k"}}, frames=3)
+    fig = anim._fig
+    ax3, top = fig.axes
+    anim._func(1)  # t = 0.3 s: the slow motion at half way, the fast one at 0.3 of its 0.5 s
+    arms = {line.get_label(): line for line in ax3.lines if line.get_gid() == "arm"}
+    expected = figures.arm_points(robot, animation.sample_motion(t, q, np.array([0.3]))[0])
+    assert np.allclose(np.column_stack(arms["fast"].get_data_3d()), expected, atol=1e-12)
+    anim._func(2)  # t = 0.6 s: the fast motion has arrived and stays at its end pose
+    assert np.allclose(np.column_stack(arms["fast"].get_data_3d())[-1], robot.tip_position(q[-1]), atol=1e-12)
+    tops = [line for line in top.lines if line.get_gid() == "arm_top"]
+    assert len(tops) == 2 and np.allclose(np.column_stack(tops[1].get_data())[-1], robot.tip_position(slow_q[-1])[:2])
+    html = animation.animation_html(anim)
+    assert html.count("data:image/png;base64") == 3  # one embedded frame per time, no video
+
+
+def test_animation_input_checks(robot):
+    from r3lib import animation
+
+    t, q = motion()
+    with pytest.raises(ValueError, match="frames must be between"):
+        animation.animate(robot, {"a": (t, q)}, frames=animation.MAX_FRAMES + 1)
+    with pytest.raises(ValueError, match="shape"):
+        animation.animate(robot, {"a": (t, q[:-1])}, frames=3)
+    with pytest.raises(ValueError, match="at least one motion"):
+        animation.animate(robot, {}, frames=3)
+
+
+def test_adjoint_panels_get_units_and_a_readable_range():
+    from matplotlib.figure import Figure
+
+    from r3lib.plots_shooting import adjoint_units, readable_range
+
+    assert adjoint_units("time") == (r"$\mathrm{s/rad}$", r"$\mathrm{s^2/rad}$")
+    assert adjoint_units("energy")[1].startswith("$V^2")
+    with pytest.raises(ValueError, match="unknown objective"):
+        adjoint_units("speed")
+    ax = Figure().add_subplot()
+    readable_range(ax, [np.full(5, -0.33015), np.full(5, -0.33021)])  # lambda_1: a 2e-4 gap
+    lo, hi = ax.get_ylim()
+    assert hi - lo == pytest.approx(0.1 * 0.33021) and lo < -0.33021 and hi > -0.33015
+    ax2 = Figure().add_subplot()
+    ax2.plot([0, 1], [-1.0, 1.0])
+    before = ax2.get_ylim()
+    readable_range(ax2, [np.array([-1.0, 1.0])])  # a curve with a wide range is left alone
+    assert ax2.get_ylim() == before

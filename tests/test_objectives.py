@@ -118,6 +118,8 @@ def test_figure5_panels_and_styles(fake_motions):
     assert solid.get_linestyle() == "-" and dotted.get_linestyle() == ":"
     assert sum(ln.get_gid() == "bound" for ln in axes[3].get_lines()) == 2
     assert sum(ln.get_gid() == "bound" for ln in axes[0].get_lines()) == 0
+    assert [ax.get_ylabel() for ax in axes[:4]] == ["$q_{1}$ [rad]", "$q_{2}$ [rad]", "$q_{3}$ [rad]",
+                                                     r"$\dot q_{1}$ [rad/s]"]
 
 
 def test_figure6_and_tradeoff_figures(fake_motions):
@@ -125,7 +127,11 @@ def test_figure6_and_tradeoff_figures(fake_motions):
     paths = po.figure6_tip_paths(fake_motions)
     assert isinstance(snap, Figure) and isinstance(paths, Figure)
     gids = [ln.get_gid() for ax in paths.get_axes() for ln in ax.get_lines()]
-    assert gids.count("tip_path") >= 4
+    assert gids.count("tip_path") == 4 and gids.count("tip_path_top") == 4  # 3D and top view
+    assert len(snap.get_axes()) == 2 and snap.get_axes()[1].get_aspect() == 1.0
+    anim = po.figure6_animation(fake_motions, frames=2)
+    assert sum(ln.get_gid() == "arm" for ln in anim._fig.axes[0].get_lines()) == 4
+    assert anim.to_jshtml().count("data:image/png;base64") == 2
     pts = [ob.TradeoffPoint(0.5 + 0.01 * k, 30.0 - k, 50.0, (2.0, 1.0, 3.0), (7.5, 3.0, 4.0),
                             "hybrid" if k % 2 else "collocation") for k in range(4)]
     fig = po.tradeoff_figure(pts, 0.495, (3.0, 1.5, 5.2), energy_at_min_time=51.0)

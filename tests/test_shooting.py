@@ -88,6 +88,12 @@ def test_figure3_has_both_solutions(paper_result):
     fig = figure3(paper_result.collocation[-1], paper_result.shooting)
     gids = {line.get_gid() for ax in fig.axes for line in ax.lines}
     assert {"collocation", "shooting", "collocation-bdd"} <= gids
+    labels = [line.get_label() for line in fig.axes[6].lines]  # the lambda_1 panel
+    assert all("lambda~" not in label for label in labels) and r"$\tilde\lambda$" in labels[0]
+    ylabels = [ax.get_ylabel() for ax in fig.axes]
+    assert ylabels[6].endswith(r"[$\mathrm{s/rad}$]") and ylabels[9].endswith(r"[$\mathrm{s^2/rad}$]")
+    lo, hi = fig.axes[6].get_ylim()  # lambda_1 is constant: the panel spans 10 % of its value, not the gap
+    assert hi - lo >= 0.1 * abs(paper_result.shooting.trajectory.y[0, 6]) * (1 - 1e-12)
 
 
 @pytest.mark.parametrize(

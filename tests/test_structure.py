@@ -68,6 +68,21 @@ def test_figure4_draws_every_arc(paper_structure):
     assert len(bars) == len(paper_structure.arcs)
 
 
+def test_figure4_overlay_numbers_the_switching_points(paper_structure):
+    from r3lib.plots_shooting import figure4_overlay
+
+    moved = paper_structure.with_times([t + 1e-3 for t in paper_structure.switching_times], paper_structure.tf)
+    fig = figure4_overlay(paper_structure, moved)
+    ax = fig.axes[0]
+    bars = [c for c in ax.collections if (c.get_gid() or "").startswith("arc:")]
+    assert len(bars) == 2 * len(paper_structure.arcs)
+    numbers = {t.get_gid(): t for t in ax.texts if (t.get_gid() or "").startswith("point:")}
+    assert sorted(numbers) == [f"point:{n}" for n in range(1, 9)]
+    assert [numbers[f"point:{n}"].get_position()[0] for n in range(1, 9)] == pytest.approx(moved.switching_times)
+    with pytest.raises(ValueError, match="the structures differ"):
+        figure4_overlay(paper_structure, types.SimpleNamespace(ns=7))
+
+
 # --------------------------------------------------------------------------
 # Synthetic solutions for the refusals
 # --------------------------------------------------------------------------
