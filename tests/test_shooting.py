@@ -192,3 +192,22 @@ def test_same_machinery_unconstrained_minimum_time():
     assert result.shooting.verification["passed"] and result.cross_check_gap() < 1e-9
     assert round(result.tf, 8) == pytest.approx(paper.TABLE3["unconstrained minimum time"][0], abs=1e-12)
     assert all(a.kind == "control-bound" for a in result.shooting.structure.arcs)
+
+
+def test_adjoint_errors_and_the_gradient_of_the_discrete_minimum_time(paper_result):
+    """The collocation's lambda~_1(0) is the gradient of its own minimum time with respect to q1(0)."""
+    from r3lib import adjoint_error as ae
+    from r3lib.collocation import solve_collocation
+
+    colloc, shot = paper_result.collocation[-1], paper_result.shooting
+    (err,) = ae.adjoint_errors([colloc], shot)
+    assert err["grid"] == 81 and err["tf_error"] == pytest.approx(colloc.tf - shot.tf)
+    # lambda_1 is constant and not changed by the conversion to BDD
+    assert err["mean"][0] == pytest.approx(colloc.costate[:, 0].mean() - shot.trajectory.y[0, 6], abs=1e-12)
+    fd = ae.value_gradient(lambda p: solve_collocation(p, 81, guess=colloc).tf, colloc.problem, 1)
+    assert fd == pytest.approx(colloc.costate[0, 0], abs=1e-5)
+    assert ae.error_orders([4e-3, 2e-3, 5e-4]) == pytest.approx([1.0, 2.0])
+    with pytest.raises(ValueError):
+        ae.value_gradient(lambda p: 0.0, colloc.problem, 4)
+    with pytest.raises(ValueError):
+        ae.error_orders([1e-3])
