@@ -10,7 +10,7 @@ NOTEBOOKS := $(filter-out book/intro.ipynb,$(CHAPTERS:.md=.ipynb))
 MATHJAX_VERSION := 3.2.2
 MATHJAX := _mathjax/mathjax/tex-chtml.js
 
-.PHONY: venv book test unit notebooks benchmark clean
+.PHONY: venv book test unit notebooks benchmark clean browser-test chromium
 
 venv: $(STAMP)
 
@@ -31,6 +31,15 @@ $(MATHJAX):
 	npm install --silent --no-save --no-audit --no-fund --prefix .mathjax mathjax@$(MATHJAX_VERSION)
 	mkdir -p _mathjax
 	cp -r .mathjax/node_modules/mathjax/es5 _mathjax/mathjax
+
+# Build the book, then load every page in headless chromium and check formulas, images, animation.
+browser-test: book chromium
+	$(BIN)/python tests/browser_check.py _build/html --chromium $(CHROMIUM)
+
+# Debian's chromium, installed where missing (needs root, as in CI).
+CHROMIUM ?= chromium
+chromium:
+	@command -v $(CHROMIUM) >/dev/null || { apt-get update && apt-get install -y --no-install-recommends chromium; }
 
 # Unit tests of r3lib and nbval on every chapter notebook.
 test: venv
