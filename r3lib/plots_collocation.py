@@ -10,6 +10,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from .collocation import CollocationSolution, active_velocity_bounds
+from .plots_shooting import adjoint_units
 
 FIGURE_DPI = 100
 
@@ -31,11 +32,12 @@ def solution_figure(sol: CollocationSolution) -> Figure:
     fig, axes = _grid_figure(4, 3)
     t_fine = np.linspace(0.0, sol.tf, 400)
     qd_fine = sol.state(t_fine)[:, 3:6]
+    unit_q, unit_qd = (u.replace("{", "{{").replace("}", "}}") for u in adjoint_units(sol.problem.objective))
     rows = (
-        ("qd{j} [rad/s]", lambda j: (t_fine, qd_fine[:, j], "-"), "qd"),
-        ("u{j} [V]", lambda j: (sol.t, sol.u[:, j], ".-"), "u"),
-        ("lambda{j}", lambda j: (sol.t, sol.costate[:, j], ".-"), "lambda"),
-        ("lambda{j3}", lambda j: (sol.t, sol.costate[:, 3 + j], ".-"), "lambda3"),
+        (r"$\dot q_{{{j}}}$ [rad/s]", lambda j: (t_fine, qd_fine[:, j], "-"), "qd"),
+        (r"$u_{{{j}}}$ [V]", lambda j: (sol.t, sol.u[:, j], ".-"), "u"),
+        (r"$\tilde\lambda_{{{j}}}$ [" + unit_q + "]", lambda j: (sol.t, sol.costate[:, j], ".-"), "lambda"),
+        (r"$\tilde\lambda_{{{j3}}}$ [" + unit_qd + "]", lambda j: (sol.t, sol.costate[:, 3 + j], ".-"), "lambda3"),
     )
     for r, (label, data, name) in enumerate(rows):
         for j in range(3):
@@ -77,7 +79,7 @@ def angles_figure(sol: CollocationSolution) -> Figure:
     for j, ax in enumerate(axes[0]):
         ax.plot(t_fine, q_fine[:, j], "-", lw=1.0, gid=f"q{j + 1}")
         ax.plot(sol.t, sol.x[:, j], ".", ms=3, color="C0")
-        ax.set_ylabel(f"q{j + 1} [rad]")
+        ax.set_ylabel(f"$q_{{{j + 1}}}$ [rad]")
         ax.set_xlabel("t [s]")
     return fig
 
@@ -89,11 +91,11 @@ def hamiltonian_figure(sol: CollocationSolution) -> Figure:
     ax_h.plot(sol.t, sol.hamiltonian(), ".-", ms=3, lw=1.0, gid="H")
     if sol.problem.objective == "time":
         ax_h.axhline(-1.0, color="k", ls=":", lw=0.8, gid="minus_one")
-    ax_h.set_ylabel("H")
+    ax_h.set_ylabel("$H$")
     w = sol.switching_functions()
     for j in range(3):
         scale = np.abs(w[:, j]).max() or 1.0
-        ax_w.plot(sol.t, w[:, j] / scale, ".-", ms=2.5, lw=1.0, label=f"W{j + 1} / max|W{j + 1}|", gid=f"W{j + 1}")
+        ax_w.plot(sol.t, w[:, j] / scale, ".-", ms=2.5, lw=1.0, label=rf"$W_{j + 1} / \max|W_{j + 1}|$", gid=f"W{j + 1}")
     ax_w.axhline(0.0, color="k", lw=0.6)
     ax_w.legend(fontsize=8)
     for ax in axes[0]:

@@ -243,6 +243,9 @@ def test_figures(chain):
     gids = {line.get_gid() for ax in fig.axes for line in ax.lines}
     assert {"qd1", "u2", "lambda1", "lambda6", "bound"} <= gids
     assert any(p.get_gid() == "arc" for ax in fig.axes for p in ax.patches)
+    labels = [ax.get_ylabel() for ax in fig.axes]
+    assert labels[3] == r"$u_{1}$ [V]" and labels[6] == r"$\tilde\lambda_{1}$ [$\mathrm{s/rad}$]"
+    assert labels[11] == r"$\tilde\lambda_{6}$ [$\mathrm{s^2/rad}$]"
     h_fig = plots.hamiltonian_figure(sol)
     assert {"H", "W1", "W2", "W3", "minus_one"} <= {line.get_gid() for ax in h_fig.axes for line in ax.lines}
     assert len(plots.angles_figure(sol).axes) == 3
