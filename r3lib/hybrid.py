@@ -22,7 +22,7 @@ from .collocation.transcription import refined_grid
 from .errors import ConvergenceError, StructureError
 from .indirect import CrossCheck, NewtonOptions, ShootingSolution, Structure, Tolerances, read_structure, shoot
 from .indirect import solve_switching_times
-from .indirect.structure import BRIDGING_TOLERANCES
+from .indirect.reader import BRIDGING_TOLERANCES
 from .problem import Problem
 
 

@@ -88,6 +88,12 @@ def test_figure3_has_both_solutions(paper_result):
     fig = figure3(paper_result.collocation[-1], paper_result.shooting)
     gids = {line.get_gid() for ax in fig.axes for line in ax.lines}
     assert {"collocation", "shooting", "collocation-bdd"} <= gids
+    labels = [line.get_label() for line in fig.axes[6].lines]  # the lambda_1 panel
+    assert all("lambda~" not in label for label in labels) and r"$\tilde\lambda$" in labels[0]
+    ylabels = [ax.get_ylabel() for ax in fig.axes]
+    assert ylabels[6].endswith(r"[$\mathrm{s/rad}$]") and ylabels[9].endswith(r"[$\mathrm{s^2/rad}$]")
+    lo, hi = fig.axes[6].get_ylim()  # lambda_1 is constant: the panel spans 10 % of its value, not the gap
+    assert hi - lo >= 0.1 * abs(paper_result.shooting.trajectory.y[0, 6]) * (1 - 1e-12)
 
 
 @pytest.mark.parametrize(
@@ -207,3 +213,22 @@ def test_touch_point_junction_conditions_in_the_bvp():
     assert build_residual(problem, b).size1_out(0) == b.size and n_plain == a.size
     with pytest.raises(StructureError, match="touch points"):
         make_layout(Problem.paper("energy", tf=0.5), Structure(arcs, 0.5, "energy", touches=(Touch(2, 0.1, -1),)))
+
+
+def test_adjoint_errors_and_the_gradient_of_the_discrete_minimum_time(paper_result):
+    """The collocation's lambda~_1(0) is the gradient of its own minimum time with respect to q1(0)."""
+    from r3lib.studies import adjoint_error as ae
+    from r3lib.collocation import solve_collocation
+
+    colloc, shot = paper_result.collocation[-1], paper_result.shooting
+    (err,) = ae.adjoint_errors([colloc], shot)
+    assert err["grid"] == 81 and err["tf_error"] == pytest.approx(colloc.tf - shot.tf)
+    # lambda_1 is constant and not changed by the conversion to BDD
+    assert err["mean"][0] == pytest.approx(colloc.costate[:, 0].mean() - shot.trajectory.y[0, 6], abs=1e-12)
+    fd = ae.value_gradient(lambda p: solve_collocation(p, 81, guess=colloc).tf, colloc.problem, 1)
+    assert fd == pytest.approx(colloc.costate[0, 0], abs=1e-5)
+    assert ae.error_orders([4e-3, 2e-3, 5e-4]) == pytest.approx([1.0, 2.0])
+    with pytest.raises(ValueError):
+        ae.value_gradient(lambda p: 0.0, colloc.problem, 4)
+    with pytest.raises(ValueError):
+        ae.error_orders([1e-3])

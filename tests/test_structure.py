@@ -68,6 +68,21 @@ def test_figure4_draws_every_arc(paper_structure):
     assert len(bars) == len(paper_structure.arcs)
 
 
+def test_figure4_overlay_numbers_the_switching_points(paper_structure):
+    from r3lib.plots.shooting import figure4_overlay
+
+    moved = paper_structure.with_times([t + 1e-3 for t in paper_structure.switching_times], paper_structure.tf)
+    fig = figure4_overlay(paper_structure, moved)
+    ax = fig.axes[0]
+    bars = [c for c in ax.collections if (c.get_gid() or "").startswith("arc:")]
+    assert len(bars) == 2 * len(paper_structure.arcs)
+    numbers = {t.get_gid(): t for t in ax.texts if (t.get_gid() or "").startswith("point:")}
+    assert sorted(numbers) == [f"point:{n}" for n in range(1, 9)]
+    assert [numbers[f"point:{n}"].get_position()[0] for n in range(1, 9)] == pytest.approx(moved.switching_times)
+    with pytest.raises(ValueError, match="the structures differ"):
+        figure4_overlay(paper_structure, types.SimpleNamespace(ns=7))
+
+
 # --------------------------------------------------------------------------
 # Synthetic solutions for the refusals
 # --------------------------------------------------------------------------
@@ -194,7 +209,7 @@ def test_energy_control_saturated_only_at_the_final_point():
 def test_bridging_tolerances_join_a_long_shallow_gap():
     """Five grid points 1e-4 off the bound inside an arc: two arcs by default, one with the
     second-try tolerances of the trade-off (r3lib.indirect.structure.BRIDGING_TOLERANCES)."""
-    from r3lib.indirect.structure import BRIDGING_TOLERANCES
+    from r3lib.indirect.reader import BRIDGING_TOLERANCES
 
     def qd2(t):
         v = np.interp(t, [0, 0.1, 0.4, 0.5], [0, -1.5, -1.5, 0])
@@ -231,7 +246,7 @@ def test_touch_points_split_intervals_without_changing_the_law():
 
 def test_touch_point_is_read_for_minimum_time_only():
     """A bound met at one grid point: a touch point for minimum time, a refusal (with its time) otherwise."""
-    from r3lib.indirect.structure import Tolerances, constrained_runs
+    from r3lib.indirect.reader import Tolerances, constrained_runs
 
     t = np.linspace(0.0, 1.0, 11)
     qd = 1.5 * np.sin(np.pi * t) ** 8  # reaches 1.5 only at t = 0.5

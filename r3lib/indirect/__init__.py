@@ -26,11 +26,12 @@ from .guess import collocation_adjoints
 from .integrators import CvodesOptions
 from .newton import NewtonOptions, NewtonRecord
 from .solution import ShootingSolution, shoot
-from .structure import Arc, Event, Structure, Tolerances, read_structure
+from .reader import Tolerances, read_structure
+from .structure import Arc, Event, Structure, Touch
 from .trajectory import Trajectory
 from .verification import VERIFICATION_TOLERANCES, verify
 
 __all__ = ["Arc", "CrossCheck", "CvodesOptions", "Event", "Junction", "Layout", "NewtonOptions", "NewtonRecord",
-           "ShootingSolution", "Structure", "Tolerances", "Trajectory", "VERIFICATION_TOLERANCES",
+           "ShootingSolution", "Structure", "Tolerances", "Touch", "Trajectory", "VERIFICATION_TOLERANCES",
            "collocation_adjoints", "junctions", "make_layout", "node_times", "read_structure", "shoot",
            "shoot_clipped", "solve_switching_times", "verify"]

@@ -16,7 +16,7 @@ from ..collocation import CollocationSolution, refine, solve_collocation
 from ..errors import ConvergenceError, StructureError
 from ..hybrid import HybridResult, hybrid
 from ..indirect import NewtonOptions
-from ..indirect.structure import BRIDGING_TOLERANCES
+from ..indirect.reader import BRIDGING_TOLERANCES
 from ..problem import Problem
 
 

@@ -1,0 +1,308 @@
+"""Reading the switching structure off a collocation solution (paper sec. 3.4, Table 2, Fig. 4).
+
+:func:`read_structure` reads state constraints from the states (and the bound
+multipliers), never from the controls, which oscillate on constrained arcs
+(Remark 4).  It refuses (:class:`~r3lib.errors.StructureError`, with the times
+where it met the trouble) what it cannot classify: switches closer than the
+grid resolves, controls between their bounds in a time optimal motion
+(singular arcs), events of two joints in one grid interval.  A velocity bound
+met at a single grid point of a minimum-time solution is a touch point.
+``Structure.grid_times`` are the estimated switching times in Table 2's
+convention: the first grid point on the bound (entry), the first grid point
+off it (exit), the first grid point off the old control bound (switch); the
+arcs themselves carry sub-grid refinements of these (:func:`refined_time`),
+which start Newton closer to the solution.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import StructureError
+from .structure import Arc, Structure, Touch
+
+
+@dataclass(frozen=True)
+class Tolerances:
+    """Tolerances of :func:`read_structure`.
+
+    state : relative distance to a state bound that counts as on it (IPOPT
+        leaves qd about 1e-7 inside an active bound).
+    gap_points, gap_depth : interior grid points of a constrained arc where the
+        collocation state leaves the bound (the oscillation of Remark 4) are
+        bridged if there are at most ``gap_points`` in a row and none is farther
+        than ``gap_depth`` (relative) from the bound.
+    control : relative distance to u_max that counts as saturated.
+    """
+
+    state: float = 1e-5
+    gap_points: int = 2
+    gap_depth: float = 0.05
+    control: float = 1e-3
+
+
+BRIDGING_TOLERANCES = Tolerances(gap_points=8, gap_depth=1e-3)
+"""Second try of the structure reader (the trade-off, :mod:`r3lib.hybrid`): close to the minimum time
+the collocation's qd leaves an active bound by 1e-5 to 3e-4 (relative) for up to 5 grid points
+in a row (Remark 4), which the default reader takes for two arcs with a free arc between."""
+
+
+def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
+    """Index ranges [i, k] (inclusive) of consecutive True entries."""
+    runs, start = [], None
+    for i, m in enumerate(mask):
+        if m and start is None:
+            start = i
+        if not m and start is not None:
+            runs.append((start, i - 1))
+            start = None
+    if start is not None:
+        runs.append((start, len(mask) - 1))
+    return runs
+
+
+def _bridge(runs: list[tuple[int, int]], closeness: np.ndarray, tol: Tolerances) -> list[tuple[int, int]]:
+    """Merge runs separated by short shallow gaps (Remark 4 oscillations)."""
+    merged: list[tuple[int, int]] = []
+    for run in runs:
+        if merged:
+            gap = range(merged[-1][1] + 1, run[0])
+            if len(gap) <= tol.gap_points and all(closeness[k] <= tol.gap_depth for k in gap):
+                merged[-1] = (merged[-1][0], run[1])
+                continue
+        merged.append(run)
+    return merged
+
+
+def constrained_runs(values: np.ndarray, bound: float, tol: Tolerances, what: str,
+                     t: np.ndarray | None = None, touches: bool = False) -> list[tuple[int, int, int]]:
+    """Grid-index ranges (first, last, side) where |values| is on ``bound``.
+
+    A bound met at a single grid point is a touch point: returned as (k, k, side) if
+    ``touches``, else a StructureError.  Raises StructureError for a bound met at the first
+    or last grid point (the end points are fixed inside).
+    """
+    dist = (bound - np.abs(values)) / bound
+    out = []
+    for side in (1, -1):
+        on = (dist <= tol.state) & (np.sign(values) == side)
+        closeness = np.where(np.sign(values) == side, dist, np.inf)
+        for a, b in _bridge(_runs(on), closeness, tol):
+            if a == b and not (touches and 0 < a < len(values) - 1):
+                raise StructureError(f"{what} touches its bound at a single grid point {a}: a touch point",
+                                     () if t is None else (t[a],))
+            if a == 0 or b == len(values) - 1:
+                raise StructureError(f"{what} is on its bound at an end point of the motion",
+                                     () if t is None else (t[a], t[b]))
+            out.append((a, b, side))
+    return sorted(out)
+
+
+def _check_separation(runs: list[tuple[int, int, int]], what: str) -> None:
+    for (a0, b0, _), (a1, b1, _) in zip(runs[:-1], runs[1:]):
+        if a1 - b0 <= 1:
+            raise StructureError(f"{what}: constrained arcs at grid points {b0} and {a1} are not separated")
+
+
+def _control_segments(t, u, umax, lo, hi, t_end, tol: Tolerances, joint: int, objective: str) -> list[Arc]:
+    """Arcs of control u_j from t[lo] to t_end, read from the controls at grid points lo..hi
+    (a part of the motion where joint j is not on a state constraint)."""
+    sat = np.where(np.abs(u) >= umax * (1 - tol.control), np.sign(u), 0).astype(int)
+    if objective == "time":
+        return _bang_segments(t, sat, lo, hi, t_end, joint)
+    return _saturation_segments(t, sat, lo, hi, t_end, joint)
+
+
+def _bang_segments(t, sat, lo, hi, t_end, joint) -> list[Arc]:
+    """Bang-bang arcs of a time optimal control: saturated except at isolated grid points."""
+    idx = range(lo, hi + 1)
+    inner = [k for k in idx if sat[k] == 0 and lo < k < hi]
+    pairs = [(k0, k1) for k0, k1 in zip(inner[:-1], inner[1:]) if k1 == k0 + 1]
+    if pairs:
+        k0, k1 = pairs[0]
+        raise StructureError(
+            f"u{joint} lies between its bounds at consecutive grid points t = {t[k0]:.4g}, {t[k1]:.4g}: "
+            "a singular arc or a cluster of switches the grid does not resolve",
+            sorted({t[k] for pair in pairs for k in pair}),
+        )
+    signs = [(k, sat[k]) for k in idx if sat[k] != 0]
+    if not signs:
+        raise StructureError(f"u{joint} never reaches a bound on [{t[lo]:.4g}, {t_end:.4g}]", (t[lo], t_end))
+    arcs, start, side, prev_k, clusters = [], t[lo], signs[0][1], signs[0][0], []
+    for k, s in signs[1:]:
+        if s != side:
+            switch_k = prev_k + 1  # first grid point off the old bound (Table 2's convention)
+            if arcs and switch_k - _index(t, arcs[-1].end) <= 2:
+                clusters += [arcs[-1].end, t[switch_k]]
+            arcs.append(Arc("control-bound", joint, start, t[switch_k], side))
+            start, side = t[switch_k], s
+        prev_k = k
+    if clusters:
+        raise StructureError(f"u{joint} switches twice within two grid intervals near t = {clusters[1]:.4g}: "
+                             "a cluster of switches", clusters)
+    arcs.append(Arc("control-bound", joint, start, t_end, side))
+    return arcs
+
+
+def _index(t, time) -> int:
+    return int(np.argmin(np.abs(t - time)))
+
+
+def _saturation_segments(t, sat, lo, hi, t_end, joint) -> list[Arc]:
+    """Free and saturated arcs of a control of the energy or power objective.
+
+    A saturated arc runs from its first saturated grid point to the first grid
+    point off the bound (from t[lo] if it starts there); a single saturated
+    grid point inside the part counts as free (it only touches the bound); one
+    at the final time starts a short saturated arc in the middle of the last
+    grid interval (if it only touches, shooting shrinks that arc to nothing
+    and refuses it).
+    """
+    arcs, start = [], t[lo]
+    for a, b in _runs(sat[lo : hi + 1] != 0):
+        a, b = a + lo, b + lo
+        if a == b and lo < a < hi:
+            continue
+        if np.any(sat[a : b + 1] != sat[a]):
+            raise StructureError(f"u{joint} goes from one bound to the other at t = {t[a]:.4g} without a free arc",
+                                 (t[a],))
+        t_a = start if a == lo else t[a]
+        t_b = t_end if b == hi else t[b + 1]
+        if t_b <= t_a:  # saturated at the final grid point only: a short arc ending at tf
+            t_a = t[a] - 0.5 * (t[a] - t[a - 1])
+        if t_a > start:
+            arcs.append(Arc("free", joint, start, t_a, 0))
+        arcs.append(Arc("control-bound", joint, t_a, t_b, int(sat[a])))
+        start = t_b
+    if start < t_end:
+        arcs.append(Arc("free", joint, start, t_end, 0))
+    return arcs
+
+
+def _joint_arcs(sol, joint: int, tol: Tolerances) -> tuple[list[Arc], list[int]]:
+    """All arcs of one joint (1..3): state constrained ones from the states, the rest from u;
+    and the grid indices of its velocity touch points (minimum time only)."""
+    problem = sol.problem
+    t, j = sol.t, joint - 1
+    runs = []
+    if problem.qd_max is not None:
+        runs += [(a, b, s, "velocity-bound") for a, b, s in
+                 constrained_runs(sol.x[:, 3 + j], problem.qd_max[j], tol, f"qd{joint}", t,
+                                  touches=problem.objective == "time")]
+    if problem.q_max is not None:
+        runs += [(a, b, s, "angle-bound") for a, b, s in
+                 constrained_runs(sol.x[:, j], problem.q_max[j], tol, f"q{joint}", t)]
+    runs.sort()
+    _check_separation([(a, b, s) for a, b, s, _ in runs], f"joint {joint}")
+    touches = [a for a, b, _, _ in runs if a == b]
+    arcs, lo = [], 0
+    for a, b, side, kind in (r for r in runs if r[0] < r[1]):
+        arcs += _control_segments(t, sol.u[:, j], problem.umax, lo, a - 1, t[a], tol, joint, problem.objective)
+        exit_k = b + 1  # first grid point off the bound
+        arcs.append(Arc(kind, joint, t[a], t[exit_k], side))
+        lo = exit_k
+    n = len(t) - 1
+    arcs += _control_segments(t, sol.u[:, j], problem.umax, lo, n, t[n], tol, joint, problem.objective)
+    return arcs, touches
+
+
+def touch_time(t: np.ndarray, qd: np.ndarray, k: int) -> float:
+    """Sub-grid estimate of a touch point at grid point k: the vertex of the parabola through
+    |qd| at k - 1, k, k + 1, kept inside [t[k-1], t[k+1]]."""
+    (a, b, _) = np.polyfit(t[k - 1 : k + 2], np.abs(qd[k - 1 : k + 2]), 2)
+    return float(np.clip(-b / (2 * a), t[k - 1], t[k + 1])) if a < 0 else float(t[k])
+
+
+def read_structure(sol, tol: Tolerances | None = None) -> Structure:
+    """The switching structure of a collocation solution (sec. 3.4, Table 2's estimates).
+
+    ``sol`` is a :class:`~r3lib.collocation.CollocationSolution`.  The arcs
+    carry sub-grid estimates of the switching points (:func:`refined_time`);
+    ``grid_times`` keeps the grid times of Table 2's convention.  Raises
+    StructureError naming what it met when the structure is not clear.
+    """
+    tol = tol or Tolerances()
+    read = [_joint_arcs(sol, j, tol) for j in (1, 2, 3)]
+    per_joint = [arcs for arcs, _ in read]
+    touch_points = [(j, k, int(np.sign(sol.x[k, 2 + j]))) for j, (_, ks) in zip((1, 2, 3), read) for k in ks]
+    grid = Structure(tuple(a for arcs in per_joint for a in arcs), float(sol.tf), sol.problem.objective,
+                     touches=tuple(Touch(j, float(sol.t[k]), s) for j, k, s in touch_points))
+    touches = tuple(Touch(j, touch_time(sol.t, sol.x[:, 2 + j], k), s) for j, k, s in touch_points)
+    refined = []
+    for arcs in per_joint:
+        times = [refined_time(sol, a, b) for a, b in zip(arcs[:-1], arcs[1:])]
+        bounds = [0.0] + times + [float(sol.tf)]
+        refined += [Arc(a.kind, a.joint, lo, hi, a.side) for a, lo, hi in zip(arcs, bounds[:-1], bounds[1:])]
+    structure = Structure(tuple(refined), float(sol.tf), sol.problem.objective,
+                          grid_times=tuple(grid.switching_times), touches=touches)
+    _check_distinct_events(structure, sol.t)
+    return structure
+
+
+def refined_time(sol, before: Arc, after: Arc) -> float:
+    """A sub-grid estimate of a switching point from the grid values next to it.
+
+    Entry into a velocity bound: the last grid point before it, extrapolated
+    linearly to the bound; exit: the first grid point after it, extrapolated
+    back to the bound; switch: the zero of the piecewise linear control.  The
+    estimate stays within the grid interval of the Table 2 estimate.
+    """
+    t = np.asarray(sol.t)
+    j = before.joint - 1
+    k = int(np.argmin(np.abs(t - after.start)))
+    if "angle-bound" in (before.kind, after.kind):
+        return float(t[k])
+    if "free" in (before.kind, after.kind):
+        return _free_junction_time(sol, before, after, int(np.searchsorted(t, after.start)))
+    if before.kind == after.kind == "control-bound":
+        u = sol.u[:, j]
+        for i in range(max(k - 1, 0), min(k + 1, len(t) - 1)):
+            if u[i] * before.side > 0 >= u[i + 1] * before.side:
+                return float(t[i] + (t[i + 1] - t[i]) * u[i] / (u[i] - u[i + 1]))
+        return float(t[k])
+    qd = np.abs(sol.x[:, 3 + j])
+    bound = sol.problem.qd_max[j]
+    if after.kind == "velocity-bound" and k >= 2:
+        gap, slope = bound - qd[k - 1], (qd[k - 1] - qd[k - 2]) / (t[k - 1] - t[k - 2])
+        return float(t[k - 1] + np.clip(gap / slope if slope > 0 else 0.0, 0.0, t[k] - t[k - 1]))
+    if before.kind == "velocity-bound" and k + 1 < len(t):
+        gap, slope = bound - qd[k], (qd[k] - qd[k + 1]) / (t[k + 1] - t[k])
+        return float(t[k] - np.clip(gap / slope if slope > 0 else 0.0, 0.0, t[k] - t[k - 1]))
+    return float(t[k])
+
+
+def _free_junction_time(sol, before: Arc, after: Arc, k: int) -> float:
+    """Sub-grid estimate of a junction of a free arc (energy, power), grid index k of Table 2's time.
+
+    The control is continuous there.  Free <-> saturated: the free control
+    extrapolated linearly from the two grid points on the free side to +-u_max,
+    kept strictly inside the grid interval before t[k] (1 % of it off its ends).
+    Free <-> velocity bound (a tangential junction, qd_i has a double contact):
+    the middle of that interval.
+    """
+    t = np.asarray(sol.t)
+    h = t[k] - t[k - 1]
+    mid = float(t[k] - 0.5 * h)
+    bang = before if before.kind == "control-bound" else after if after.kind == "control-bound" else None
+    if bang is None:
+        return mid
+    u = sol.u[:, before.joint - 1] * bang.side
+    umax = sol.problem.umax
+    i0, i1 = (k, k + 1) if before is bang else (k - 2, k - 1)  # two free grid points next to the junction
+    if i0 < 0 or i1 >= len(t) or u[i1] == u[i0]:
+        return mid
+    slope = (u[i1] - u[i0]) / (t[i1] - t[i0])
+    crossing = t[i0] + (umax - u[i0]) / slope
+    return float(np.clip(crossing, t[k - 1] + 0.01 * h, t[k] - 0.01 * h))
+
+
+def _check_distinct_events(structure: Structure, t: np.ndarray) -> None:
+    events = structure.events
+    h = float(np.min(np.diff(t)))
+    for a, b in zip(events[:-1], events[1:]):
+        if b.time - a.time < 1e-3 * h:
+            raise StructureError(
+                f"the {a.kind} of joint {a.joint} and the {b.kind} of joint {b.joint} fall together at "
+                f"t = {a.time:.4g}: their order is not resolved by the grid", (a.time, b.time)
+            )
