@@ -379,3 +379,51 @@ def fit_eq2_coefficients(robot: Robot, q_samples) -> Eq2Fit:
         "c4 + c5 + c6": c[3] + c[4] + c[5],
     }
     return Eq2Fit(c, combos, float(np.abs(basis @ c - m11).max()))
+
+
+def eq2_exact(m11: sp.Expr) -> dict[str, sp.Expr]:
+    """The four combinations of the constants of eq. 2 that M11 determines, read off the symbolic
+    M11 (with TR8's sums of cosines): the coefficients of cos(2 q2 + 2 q3), cos q3 and cos 2 q2
+    are -(c1 - c4)/2, c2/2 and -(c3 - c5)/2, and c4 + c5 + c6 = M11(q = 0)."""
+    sym = symbols()
+    q2, q3 = sym.q[1], sym.q[2]
+    return {
+        "c1 - c4": -2 * m11.coeff(sp.cos(2 * q2 + 2 * q3)),
+        "c2": 2 * m11.coeff(sp.cos(q3)),
+        "c3 - c5": -2 * m11.coeff(sp.cos(2 * q2)),
+        "c4 + c5 + c6": m11.subs({q: 0 for q in sym.q}),
+    }
+
+
+def eq2_remainder(m11: sp.Expr) -> sp.Expr:
+    """M11 minus eq. 2 rebuilt from :func:`eq2_exact` (choosing c4 = c5 = 0): zero exactly when M11
+    has the structure of eq. 2."""
+    sym = symbols()
+    q2, q3 = sym.q[1], sym.q[2]
+    c = eq2_exact(m11)
+    rebuilt = (c["c1 - c4"] * sp.sin(q2 + q3) ** 2 + c["c2"] * sp.sin(q2 + q3) * sp.sin(q2)
+               + c["c3 - c5"] * sp.sin(q2) ** 2 + c["c4 + c5 + c6"])
+    return trig_normal(m11 - rebuilt)
+
+
+@dataclass
+class Eq2Check:
+    """The eq. 2 check of one load: exact combinations, their least-squares fit, the symbolic remainder."""
+
+    load: float
+    exact: dict[str, float]
+    fit: Eq2Fit
+    remainder: sp.Expr
+
+    @property
+    def largest_gap(self) -> float:
+        """Largest |fit - exact| over the four combinations."""
+        return max(abs(self.fit.combinations[k] - v) for k, v in self.exact.items())
+
+
+def eq2_check(load: float, q_samples) -> Eq2Check:
+    """Check eq. 2 for one load: the symbolic M11 against its structure, and a least-squares fit of
+    the constants at the sample poses against the exact combinations."""
+    m11 = mass_matrix_symbolic()[0, 0].subs(symbols().load, sp.nsimplify(load))
+    exact = {k: float(v) for k, v in eq2_exact(m11).items()}
+    return Eq2Check(load, exact, fit_eq2_coefficients(Robot(load), q_samples), eq2_remainder(m11))

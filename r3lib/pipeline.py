@@ -93,6 +93,52 @@ def hybrid(problem: Problem, grids=PAPER_GRIDS, nodes: int = 15, tolerances: Tol
     return HybridResult(problem, list(sols), estimated, result, cross)
 
 
+
+@dataclass
+class ManeuverOutcome:
+    """What the hybrid method made of one maneuver: the 81-point collocation tf, the structure it
+    read (None if refused), the hybrid result (None if refused) and, if refused, the message."""
+
+    name: str
+    collocation_tf: float
+    structure: Structure | None
+    result: HybridResult | None
+    refusal: str | None
+
+    def row(self) -> tuple[str, str, str, str]:
+        """(maneuver, collocation tf, structure, outcome) as text, for a table."""
+        tf = f"{self.collocation_tf:.5f}"
+        if self.structure is None:
+            return self.name, tf, "refused", self.refusal
+        if self.result is None:
+            return self.name, tf, f"{self.structure.ns} points, shooting refused", self.refusal
+        events = ", ".join(f"{e.kind[:2]}{e.joint}" for e in self.structure.events)
+        r = self.result
+        return (self.name, tf, f"{self.structure.ns} points: {events}",
+                f"shooting tf = {r.tf:.8f}, verified: {r.shooting.verification['passed']}, "
+                f"cross-check gap < 1e-9: {r.cross_check_gap() < 1e-9}")
+
+
+def survey(cases: dict[str, Problem]) -> list[ManeuverOutcome]:
+    """The hybrid method (sec. 3.4) on several maneuvers: collocation 7 -> 81, the structure read off
+    the last grid, multiple shooting; a StructureError of the reader or of the shooting is kept as
+    the maneuver's outcome instead of stopping the survey."""
+    outcomes = []
+    for name, problem in cases.items():
+        sols = refine(problem)
+        try:
+            structure = read_structure(sols[-1])
+        except StructureError as err:
+            outcomes.append(ManeuverOutcome(name, sols[-1].tf, None, None, str(err)))
+            continue
+        try:
+            result = hybrid(problem, collocation=sols)
+        except StructureError as err:
+            outcomes.append(ManeuverOutcome(name, sols[-1].tf, structure, None, str(err)))
+            continue
+        outcomes.append(ManeuverOutcome(name, sols[-1].tf, structure, result, None))
+    return outcomes
+
 # --------------------------------------------------------------------------
 # The time-energy trade-off by the hybrid method (sec. 5)
 # --------------------------------------------------------------------------

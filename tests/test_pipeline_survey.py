@@ -1,0 +1,26 @@
+"""Tests of r3lib.pipeline.survey: the hybrid method on several maneuvers, refusals kept as outcomes."""
+import pytest
+
+from r3lib.pipeline import survey
+from r3lib.problem import Problem
+
+
+@pytest.fixture(scope="module")
+def outcomes():
+    return survey({"paper": Problem.paper(), "load 1 kg": Problem.paper(load=1.0)})
+
+
+def test_paper_maneuver_is_solved_and_verified(outcomes):
+    paper = outcomes[0]
+    assert paper.refusal is None and paper.structure.ns == 8
+    assert paper.result.tf == pytest.approx(0.49518904, abs=5e-9)
+    name, tf, structure, outcome = paper.row()
+    assert (name, tf) == ("paper", "0.49523")
+    assert structure.startswith("8 points: en2, en3, en1")
+    assert "verified: True" in outcome
+
+
+def test_load_1kg_is_refused_by_the_verification_with_its_message(outcomes):
+    one = outcomes[1]
+    assert one.structure is not None and one.result is None
+    assert one.refusal and one.row()[2].endswith("shooting refused") and one.row()[3] == one.refusal
