@@ -4,13 +4,14 @@ PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
-CHAPTERS := $(sort $(wildcard book/*.md))
-NOTEBOOKS := $(filter-out book/intro.ipynb,$(CHAPTERS:.md=.ipynb))
+# The executed pages: the chapters, then the intro (it reads the values the chapters stored).
+# book/problem.md and book/bibliography.md are plain pages.
+CHAPTERS := $(sort $(wildcard book/[0-9]*.md)) book/intro.md
 
 MATHJAX_VERSION := 3.2.2
 MATHJAX := _mathjax/mathjax/tex-chtml.js
 
-.PHONY: venv book test unit notebooks benchmark clean
+.PHONY: venv book test unit notebooks readme benchmark clean
 
 venv: $(STAMP)
 
@@ -43,10 +44,13 @@ unit: venv
 notebooks: venv
 	@for md in $(CHAPTERS); do \
 	  nb=$${md%.md}.ipynb; \
-	  [ "$$md" = book/intro.md ] && continue; \
 	  echo "executing $$md"; \
 	  $(BIN)/jupytext --to ipynb --execute --output $$nb $$md || exit 1; \
 	done
+
+# The README's results table, from the values the chapters stored (tests/test_report.py checks it).
+readme: venv
+	$(BIN)/python -m r3lib.report readme
 
 benchmark: venv
 	@for b in benchmarks/*.py; do $(BIN)/python $$b || exit 1; done

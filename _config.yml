@@ -2,6 +2,7 @@ title: "r3book: optimal control of the Manutec r3"
 author: the r3book authors
 copyright: "2026"
 only_build_toc_files: true
+bibtex_bibfiles: [book/references.bib]
 exclude_patterns: ["**.ipynb", ".venv", "_build", "README.md", "reference", "tests", "benchmarks", "_mathjax", ".mathjax", "**/.ipynb_checkpoints"]
 execute:
   execute_notebooks: force
