@@ -39,18 +39,18 @@ class Result:
 
 
 def _table1() -> list[Result]:
-    notes = {7: "not explained; ours is the minimum of our 7-point NLP from every start"}
-    rows = [Result(f"Table 1, collocation tf, {n} points [s]", tf, 8, f"ch3_tf_{n}", "03_collocation", notes.get(n, ""))
+    notes = {7: "not explained"}
+    rows = [Result(f"Table 1, tf, {n} points", tf, 8, f"ch3_tf_{n}", "03_collocation", notes.get(n, ""))
             for n, *_, tf in paper.TABLE1_COLLOCATION]
-    rows.append(Result("Table 1, multiple shooting tf [s]", paper.TABLE1_SHOOTING["tf"], 8, "ch5_tf", "05_shooting"))
+    rows.append(Result("Table 1, tf, shooting", paper.TABLE1_SHOOTING["tf"], 8, "ch5_tf", "05_shooting"))
     return rows
 
 
 def _table2() -> list[Result]:
-    estimated = [Result(f"Table 2, estimated switching point {i} [s]", t, d, f"ch4_grid_{i}", "04_switching_structure",
-                        "the paper's 0.330 is not a grid point of our 81-point solution" if i == 5 else "")
+    estimated = [Result(f"Table 2, t{i} estimated", t, d, f"ch4_grid_{i}", "04_switching_structure",
+                        "0.330 is not a grid point" if i == 5 else "")
                  for i, (t, d) in enumerate(zip(paper.TABLE2_ESTIMATED, (4, 4, 4, 4, 3, 3, 3, 3)), start=1)]
-    final = [Result(f"Table 2, final switching point {i} [s]", t, d, f"ch5_switch_{i}", "05_shooting")
+    final = [Result(f"Table 2, t{i} final", t, d, f"ch5_switch_{i}", "05_shooting")
              for i, (t, d) in enumerate(zip(paper.TABLE2_FINAL, (5, 5, 5, 5, 4, 4, 4, 4)), start=1)]
     return estimated + final
 
@@ -65,7 +65,9 @@ TABLE3_DECIMALS = {
 
 
 def _table3() -> list[Result]:
-    labels = ("tf [s]", "int sum u^2", "int sum (qd u)^2")
+    labels = ("tf", "int u^2", "int (qd u)^2")
+    motions = {"state constrained minimum time": "min. time", "unconstrained minimum time": "min. time, no state bounds",
+               "minimum energy": "min. energy", "minimum power": "min. power"}
     rows = []
     for i, (name, values) in enumerate(paper.TABLE3.items()):
         optimum = ("tf", "energy", "power").index(paper.TABLE3_OPTIMA[name])
@@ -73,19 +75,18 @@ def _table3() -> list[Result]:
             if k == 0 and name in ("minimum energy", "minimum power"):
                 continue  # prescribed, not a result
             if name == "minimum power":
-                note = ("the paper's collocation value is above the limit of refined grids" if k == optimum
-                        else "a collocation value in both, not converged on the paper's grid or ours")
+                note = "the paper's collocation is not converged" if k == optimum else "neither is converged"
             else:
-                note = "" if k == optimum else "the paper's cross integral is too low; two computations of ours agree"
-            star = " (optimum)" if k == optimum else ""
-            rows.append(Result(f"Table 3, {name}, {label}{star}", value, TABLE3_DECIMALS[name][k],
+                note = "" if k == optimum else "the paper's value is too low"
+            star = " *" if k == optimum else ""
+            rows.append(Result(f"Table 3, {motions[name]}, {label}{star}", value, TABLE3_DECIMALS[name][k],
                                f"ch6_t3_{i}_{k}", "06_objectives", note))
     return rows
 
 
 RESULTS: tuple[Result, ...] = (
     *_table1(), *_table2(), *_table3(),
-    Result("unconstrained / constrained minimum time (\"10 % faster\")", 0.90, 2, "ch6_tf_ratio", "06_objectives"),
+    Result("tf without / with state bounds (\"10 % faster\")", 0.90, 2, "ch6_tf_ratio", "06_objectives"),
 )
 """Every printed result of the paper that the chapters recompute, in the order of the paper."""
 

@@ -21,9 +21,9 @@ def test_every_printed_result_has_a_stored_value():
     assert len(table) == len(report.RESULTS) >= 30
     # the results the chapters reproduce to all printed digits
     verdicts = {r.quantity: r.verdict for r in table}
-    assert verdicts["Table 1, multiple shooting tf [s]"] == "same digits"
-    assert verdicts["Table 3, minimum energy, int sum u^2 (optimum)"] == "same digits"
-    assert verdicts["Table 1, collocation tf, 7 points [s]"].startswith("differs")
+    assert verdicts["Table 1, tf, shooting"] == "same digits"
+    assert verdicts["Table 3, min. energy, int u^2 *"] == "same digits"
+    assert verdicts["Table 1, tf, 7 points"].startswith("differs")
 
 
 def test_compare_at_the_papers_precision():
