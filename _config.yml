@@ -2,6 +2,7 @@ title: "r3book: optimal control of the Manutec r3"
 author: the r3book authors
 copyright: "2026"
 only_build_toc_files: true
+bibtex_bibfiles: [book/references.bib]
 exclude_patterns: ["**.ipynb", ".venv", "_build", "README.md", "reference", "tests", "benchmarks", "_mathjax", ".mathjax", "**/.ipynb_checkpoints"]
 execute:
   execute_notebooks: force
@@ -16,6 +17,7 @@ sphinx:
     html_extra_path: [_mathjax]
     nb_render_markdown_format: myst
     html_show_copyright: false
+    numfig: false  # the captions name the paper's figure they redo; a second numbering would confuse
     suppress_warnings: ["mystnb.unknown_mime_type"]
 html:
   use_repository_button: false

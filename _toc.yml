@@ -1,6 +1,7 @@
 format: jb-book
 root: book/intro
 chapters:
+  - file: book/problem
   - file: book/01_model
   - file: book/02_necessary_conditions
   - file: book/03_collocation
@@ -8,3 +9,4 @@ chapters:
   - file: book/05_shooting
   - file: book/06_objectives
   - file: book/appendix_benchmark
+  - file: book/bibliography

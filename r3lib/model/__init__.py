@@ -5,7 +5,7 @@
 * :mod:`~r3lib.model.robot`: the CasADi functions of the model and :class:`Robot`.
 """
 from .body_data import Q_MAX, QD_MAX, U_MAX, check_load, drive_matrix
-from .robot import Robot, casadi_functions, fit_eq2_coefficients, integrand
+from .robot import Robot, casadi_functions, eq2_check, fit_eq2_coefficients, integrand
 
-__all__ = ["Q_MAX", "QD_MAX", "U_MAX", "Robot", "casadi_functions", "check_load", "drive_matrix",
-           "fit_eq2_coefficients", "integrand"]
+__all__ = ["Q_MAX", "QD_MAX", "U_MAX", "Robot", "casadi_functions", "check_load", "drive_matrix", "eq2_check",
+           "eq2_check", "fit_eq2_coefficients", "integrand"]

@@ -1,6 +1,6 @@
 """The robot moving: an animation of several motions side by side (paper Fig. 6, animated).
 
-Every motion is drawn as the stick figure of :mod:`r3lib.figures` in one 3D
+Every motion is drawn as the stick figure of :mod:`r3lib.plots.robot` in one 3D
 axes (overlaid, each in its own colour and line style) and in a top view;
 the tip leaves a trace.  All motions run on one clock, t from 0 to the
 largest t_f; a motion that has arrived stays at its end pose.

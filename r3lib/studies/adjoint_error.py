@@ -2,7 +2,7 @@
 
 The estimates lambda~ of a collocation solution (from its defect multipliers,
 :func:`r3lib.collocation.costate_estimates`), converted to BDD adjoints
-(:func:`r3lib.shooting.collocation_adjoints`), are compared with the adjoints
+(:func:`r3lib.indirect.collocation_adjoints`), are compared with the adjoints
 of the shooting solution on grids whose interval count doubles, and the
 observed order of their error is computed.
 

@@ -3,7 +3,7 @@
 All five cross integrals the paper computed by multiple shooting fall short of
 ours by 1.9e-5 to 2.4e-5 (relative), while its optimal values are right to
 8 digits.  Each function here evaluates one candidate cause on a
-:class:`r3lib.objectives.Motion` (dense output of the shooting solution):
+:class:`r3lib.studies.table3.Motion` (dense output of the shooting solution):
 
 - :func:`required_umax`: the u_max that the bang-bang identity 3 u_max^2 t_f
   (eq. 7 with |u_i| = u_max) would need for a printed energy integral;
