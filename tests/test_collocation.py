@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 
 from r3lib import collocation as col
-from r3lib.collocation import codegen, dircol, solve, transcription
+from r3lib import codecache
+from r3lib.collocation import dircol, solve, transcription
 from r3lib import paper
 from r3lib.errors import ConvergenceError
 from r3lib.problem import Problem
@@ -234,8 +235,8 @@ def test_nonuniform_grid_and_paper_guess():
 # ---------------------------------------------------------------- compiled code, figures, Remark 4
 def test_without_a_compiler_the_functions_are_kept(monkeypatch):
     funs = list(transcription.interval_functions(dircol.robot_ode("time")))
-    monkeypatch.setattr(codegen.shutil, "which", lambda name: None)
-    assert codegen.compile_functions(funs) == funs
+    monkeypatch.setattr(codecache.shutil, "which", lambda name: None)
+    assert codecache.compile_functions(funs) == funs
 
 
 def test_controls_oscillate_on_constrained_arcs(chain):

@@ -2,7 +2,6 @@
 
 * :mod:`~r3lib.collocation.transcription`: the generic Hermite-Simpson NLP of any CasADi ODE;
 * :mod:`~r3lib.collocation.solve`: IPOPT/SQP on it, the adjoint estimates, the Hermite states;
-* :mod:`~r3lib.collocation.codegen`: the on-disk cache of gcc-compiled CasADi functions;
 * :mod:`~r3lib.collocation.dircol`: the robot's NLP, :func:`solve_collocation`, :func:`refine`;
 * :mod:`~r3lib.collocation.diagnostics`: active bounds, oscillations, sparsity and multistart for the book.
 """

@@ -5,7 +5,7 @@ eqs. 12-14 with the bounds of eqs. 9-11 as box constraints at the grid points
 (Remark 1); :func:`refine` is the paper's refinement 7 -> 81 points.  One NLP per
 objective and grid serves every maneuver and load (they are NLP parameters);
 its two interval derivative functions are compiled to C once
-(:mod:`r3lib.collocation.codegen`).
+(:mod:`r3lib.codecache`).
 """
 from __future__ import annotations
 
@@ -18,7 +18,7 @@ import numpy as np
 
 from ..model import casadi_functions, drive_matrix, integrand
 from ..problem import Problem
-from .codegen import compile_functions
+from ..codecache import compile_functions
 from .solve import RawSolution, costate_estimates, evaluate_ode, hermite_states, solve_transcription
 from .transcription import NLP_SOLVERS, Transcription, interval_functions, normalized_grid, transcribe
 

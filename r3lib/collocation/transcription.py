@@ -24,7 +24,7 @@ Speed: the Jacobian and the Hessian of the Lagrangian are assembled from
 the exact derivatives of one interval (:func:`interval_functions`), mapped
 over the grid, instead of letting CasADi differentiate the whole NLP; the
 caller may pass these two interval functions compiled to C
-(:mod:`r3lib.collocation.codegen`).  See ``benchmarks/collocation.py``.
+(:mod:`r3lib.codecache`).  See ``benchmarks/collocation.py``.
 """
 from __future__ import annotations
 

@@ -23,7 +23,6 @@ from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
-from scipy.optimize import brentq
 
 from ..problem import Problem
 from . import conditions as cond
@@ -109,6 +108,8 @@ def state_at(sol: ShootingSolution, t: float) -> np.ndarray:
 def junctions(sol: ShootingSolution) -> list[Junction]:
     """All sign changes of the margin |W_i| - 2 c_i u_max on the dense output of a clip-law
     solution, each located to ~1e-13 s by Brent's method on the re-integrated trajectory."""
+    from scipy.optimize import brentq  # here: the solvers need no scipy
+
     margin = margin_function(sol.problem)
     values = np.array(margin.map(len(sol.t))(sol.trajectory.y.T)).T
     out = []

@@ -12,7 +12,6 @@ from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
-import scipy.linalg as sla
 
 from ..errors import ConvergenceError
 
@@ -87,8 +86,7 @@ def damped_newton(residual: ca.Function, z0: np.ndarray, floors: np.ndarray,
             raise ConvergenceError("the residual cannot be evaluated at the initial guess (integration failed)",
                                    {"history": history})
         j = np.array(jac(z, f))
-        lu = sla.lu_factor(j)
-        dz = -sla.lu_solve(lu, f)
+        dz = -np.linalg.solve(j, f)  # LAPACK's LU; importing scipy.linalg would cost 0.1-0.2 s per process
         scale = np.maximum(np.abs(z), floors)
         norm = float(np.max(np.abs(dz) / scale))
         if np.max(np.abs(f)) < options.residual_tol and (
@@ -100,7 +98,7 @@ def damped_newton(residual: ca.Function, z0: np.ndarray, floors: np.ndarray,
             trial = z + damping * dz
             f_trial = safe_eval(residual, trial) if admissible is None or admissible(trial) else None
             if f_trial is not None:
-                dz_bar = -sla.lu_solve(lu, f_trial)
+                dz_bar = -np.linalg.solve(j, f_trial)
                 if np.max(np.abs(dz_bar) / scale) <= (1 - damping / 4) * norm or norm < 1e3 * options.step_tol:
                     break
             damping /= 2

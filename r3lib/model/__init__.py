@@ -7,5 +7,5 @@
 from .body_data import Q_MAX, QD_MAX, U_MAX, check_load, drive_matrix
 from .robot import Robot, casadi_functions, eq2_check, fit_eq2_coefficients, integrand
 
-__all__ = ["Q_MAX", "QD_MAX", "U_MAX", "Robot", "casadi_functions", "check_load", "drive_matrix", "eq2_check",
+__all__ = ["Q_MAX", "QD_MAX", "U_MAX", "Robot", "casadi_functions", "check_load", "drive_matrix",
            "eq2_check", "fit_eq2_coefficients", "integrand"]

@@ -12,10 +12,13 @@ from __future__ import annotations
 import functools
 from dataclasses import dataclass
 
+import casadi as ca
 import sympy as sp
 from sympy.simplify.fu import TR8
 
 from . import body_data as rb
+from .body_data import drive_matrix
+from .functions import ModelFunctions
 
 # --------------------------------------------------------------------------
 # Symbolic derivation (sympy)
@@ -176,3 +179,80 @@ def gravity_symbolic() -> sp.Matrix:
     s = symbols()
     v = potential_energy()
     return sp.Matrix([sp.expand(-sp.diff(v, qi)) for qi in s.q])
+
+
+# --------------------------------------------------------------------------
+# CasADi functions from the derivation
+# --------------------------------------------------------------------------
+
+_CASADI_MODULES = [{"sin": ca.sin, "cos": ca.cos, "ImmutableDenseMatrix": ca.blockcat}, "math"]
+
+
+def _to_casadi(expr: sp.Matrix, args: list, arg_syms: list) -> ca.SX:
+    fun = sp.lambdify(arg_syms, expr.tolist(), modules=_CASADI_MODULES, cse=True)
+    rows = fun(*args)
+    return ca.vertcat(*[ca.horzcat(*row) for row in rows])
+
+
+@functools.lru_cache(maxsize=None)
+def derive_casadi_functions() -> ModelFunctions:
+    """Turn the sympy derivation into CasADi SX functions (seconds: the reader's path, chapter 1;
+    the solvers load the result from the disk cache, :func:`r3lib.model.robot.casadi_functions`)."""
+    s = symbols()
+    kin = kinematics()
+    q = ca.SX.sym("q", 3)
+    qd = ca.SX.sym("qd", 3)
+    u = ca.SX.sym("u", 3)
+    ml = ca.SX.sym("mL")
+    qs = [q[i] for i in range(3)]
+    qds = [qd[i] for i in range(3)]
+    m = _to_casadi(mass_matrix_symbolic(), qs + [ml], list(s.q) + [s.load])
+    chi_d = _to_casadi(coriolis_symbolic(), qs + qds + [ml], list(s.q) + list(s.qd) + [s.load])
+    chi_g = _to_casadi(gravity_symbolic(), qs + [ml], list(s.q) + [s.load])
+    tip = _to_casadi(kin.tip, qs, list(s.q))
+    joint3 = _to_casadi(kin.joint3, qs, list(s.q))
+    rhs = ca.mtimes(ca.DM(drive_matrix()), u) + chi_d + chi_g
+    qdd = ca.solve(m, rhs)
+    return ModelFunctions(
+        mass_matrix=ca.Function("M", [q, ml], [m], ["q", "mL"], ["M"]),
+        coriolis=ca.Function("chi_d", [q, qd, ml], [chi_d], ["q", "qd", "mL"], ["chi_d"]),
+        gravity=ca.Function("chi_g", [q, ml], [chi_g], ["q", "mL"], ["chi_g"]),
+        qdd=ca.Function("qdd", [q, qd, u, ml], [qdd], ["q", "qd", "u", "mL"], ["qdd"]),
+        tip=ca.Function("tip", [q], [tip], ["q"], ["tip"]),
+        joint3=ca.Function("joint3", [q], [joint3], ["q"], ["joint3"]),
+    )
+
+
+@functools.lru_cache(maxsize=None)
+def derive_potential_function() -> ca.Function:
+    """V(q, mL) as a CasADi function, from the sympy potential energy."""
+    s = symbols()
+    q = ca.SX.sym("q", 3)
+    ml = ca.SX.sym("mL")
+    v = _to_casadi(sp.Matrix([potential_energy()]), [q[i] for i in range(3)] + [ml], list(s.q) + [s.load])
+    return ca.Function("V", [q, ml], [v])
+
+
+def eq2_exact(m11: sp.Expr) -> dict[str, sp.Expr]:
+    """The four combinations of the constants of eq. 2 that M11 determines, read off the symbolic
+    M11 (with TR8's sums of cosines): the coefficients of cos(2 q2 + 2 q3), cos q3 and cos 2 q2
+    are -(c1 - c4)/2, c2/2 and -(c3 - c5)/2, and c4 + c5 + c6 = M11(q = 0)."""
+    sym = symbols()
+    q2, q3 = sym.q[1], sym.q[2]
+    return {
+        "c1 - c4": -2 * m11.coeff(sp.cos(2 * q2 + 2 * q3)),
+        "c2": 2 * m11.coeff(sp.cos(q3)),
+        "c3 - c5": -2 * m11.coeff(sp.cos(2 * q2)),
+        "c4 + c5 + c6": m11.subs({q: 0 for q in sym.q}),
+    }
+
+
+def eq2_remainder(m11: sp.Expr) -> sp.Expr:
+    """M11 minus eq. 2 rebuilt from :func:`eq2_exact` (choosing c4 = c5 = 0): zero exactly when M11
+    has the structure of eq. 2."""
+    sym = symbols()
+    q2, q3 = sym.q[1], sym.q[2]
+    c = eq2_exact(m11)
+    rebuilt = (c["c1 - c4"] * sp.sin(q2 + q3) ** 2 + c["c2"] * sp.sin(q2 + q3) * sp.sin(q2)
+               + c["c3 - c5"] * sp.sin(q2) ** 2 + c["c4 + c5 + c6"])
+    return trig_normal(m11 - rebuilt)

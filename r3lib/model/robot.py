@@ -2,73 +2,67 @@
 
 The sympy derivation of :mod:`r3lib.model.derivation` is turned once into CasADi
 SX functions that serve the numerics (and CasADi's automatic differentiation)
-everywhere else, with the load mass as a parameter.
+everywhere else, with the load mass as a parameter.  Derive once (issue 16): the
+functions are serialized into the disk cache of :mod:`r3lib.codecache`, keyed by
+the body data, the r3lib and CasADi versions and the derivation's source
+(:func:`model_key`), so the solvers load them in milliseconds and sympy is
+imported only when a derivation is shown or the key changes.
 """
 from __future__ import annotations
 
 import functools
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
+from pathlib import Path
 
 import casadi as ca
 import numpy as np
-import sympy as sp
 
+from .. import codecache
+from ..version import __version__
 from . import body_data as rb
-from .body_data import drive_matrix
-from .derivation import (coriolis_symbolic, gravity_symbolic, kinematics, mass_matrix_symbolic, potential_energy, symbols,
-                         trig_normal)
-
-_CASADI_MODULES = [{"sin": ca.sin, "cos": ca.cos, "ImmutableDenseMatrix": ca.blockcat}, "math"]
+from .functions import MODEL_FUNCTION_NAMES, ModelFunctions
 
 
-def _to_casadi(expr: sp.Matrix, args: list, arg_syms: list) -> ca.SX:
-    fun = sp.lambdify(arg_syms, expr.tolist(), modules=_CASADI_MODULES, cse=True)
-    rows = fun(*args)
-    return ca.vertcat(*[ca.horzcat(*row) for row in rows])
+MODEL_CACHE_NAME = "r3_model"
+"""File name stem of the serialized model in :func:`r3lib.codecache.cache_dir`."""
 
 
-@dataclass(frozen=True)
-class ModelFunctions:
-    """CasADi functions of the model, with the load mass as a parameter.
+def body_data_text() -> str:
+    """Every constant of :mod:`r3lib.model.body_data` (masses, centres of mass, inertias, gears, bounds), as text."""
+    return "\n".join(f"{name} = {getattr(rb, name)!r}" for name in sorted(dir(rb)) if name.isupper())
 
-    ``mass_matrix(q, mL)``, ``coriolis(q, qd, mL)``, ``gravity(q, mL)``,
-    ``qdd(q, qd, u, mL)``, ``tip(q)`` (load point in base coordinates).
-    """
 
-    mass_matrix: ca.Function
-    coriolis: ca.Function
-    gravity: ca.Function
-    qdd: ca.Function
-    tip: ca.Function
-    joint3: ca.Function
+def model_key() -> str:
+    """Cache key of the derived model: a hash of the body data, the r3lib and CasADi versions and
+    the source of the derivation (so an edited derivation is derived anew too)."""
+    source = (Path(__file__).parent / "derivation.py").read_text(encoding="utf-8")
+    return codecache.digest(body_data_text(), __version__, ca.__version__, source)
+
+
+def _derived_list() -> list[ca.Function]:
+    """The derived model functions and V(q, mL), as the list that is serialized (imports sympy)."""
+    from . import derivation
+
+    f = derivation.derive_casadi_functions()
+    return [getattr(f, fld.name) for fld in fields(f)] + [derivation.derive_potential_function()]
+
+
+@functools.lru_cache(maxsize=None)
+def _cached_model() -> dict[str, ca.Function]:
+    return {f.name(): f for f in codecache.cached_functions(MODEL_CACHE_NAME, model_key(), _derived_list)}
 
 
 @functools.lru_cache(maxsize=None)
 def casadi_functions() -> ModelFunctions:
-    """Turn the sympy derivation into CasADi SX functions (done once per process)."""
-    s = symbols()
-    kin = kinematics()
-    q = ca.SX.sym("q", 3)
-    qd = ca.SX.sym("qd", 3)
-    u = ca.SX.sym("u", 3)
-    ml = ca.SX.sym("mL")
-    qs = [q[i] for i in range(3)]
-    qds = [qd[i] for i in range(3)]
-    m = _to_casadi(mass_matrix_symbolic(), qs + [ml], list(s.q) + [s.load])
-    chi_d = _to_casadi(coriolis_symbolic(), qs + qds + [ml], list(s.q) + list(s.qd) + [s.load])
-    chi_g = _to_casadi(gravity_symbolic(), qs + [ml], list(s.q) + [s.load])
-    tip = _to_casadi(kin.tip, qs, list(s.q))
-    joint3 = _to_casadi(kin.joint3, qs, list(s.q))
-    rhs = ca.mtimes(ca.DM(drive_matrix()), u) + chi_d + chi_g
-    qdd = ca.solve(m, rhs)
-    return ModelFunctions(
-        mass_matrix=ca.Function("M", [q, ml], [m], ["q", "mL"], ["M"]),
-        coriolis=ca.Function("chi_d", [q, qd, ml], [chi_d], ["q", "qd", "mL"], ["chi_d"]),
-        gravity=ca.Function("chi_g", [q, ml], [chi_g], ["q", "mL"], ["chi_g"]),
-        qdd=ca.Function("qdd", [q, qd, u, ml], [qdd], ["q", "qd", "u", "mL"], ["qdd"]),
-        tip=ca.Function("tip", [q], [tip], ["q"], ["tip"]),
-        joint3=ca.Function("joint3", [q], [joint3], ["q"], ["joint3"]),
-    )
+    """The CasADi functions of the model, once per process: from the disk cache when the key
+    matches (milliseconds), else derived with sympy (seconds) and saved."""
+    funs = _cached_model()
+    return ModelFunctions(**{fld.name: funs[name] for fld, name in zip(fields(ModelFunctions), MODEL_FUNCTION_NAMES)})
+
+
+def _potential_function() -> ca.Function:
+    """V(q, mL) as a CasADi function, from the cache."""
+    return _cached_model()["V"]
 
 
 def _vector3(name: str, value) -> np.ndarray:
@@ -163,15 +157,6 @@ def _ode_function(load: float, objective: str) -> ca.Function:
     return ca.Function(f"r3_ode_{objective}", [x, u], [rhs], ["x", "u"], ["xdot"])
 
 
-@functools.lru_cache(maxsize=None)
-def _potential_function() -> ca.Function:
-    s = symbols()
-    q = ca.SX.sym("q", 3)
-    ml = ca.SX.sym("mL")
-    v = _to_casadi(sp.Matrix([potential_energy()]), [q[i] for i in range(3)] + [ml], list(s.q) + [s.load])
-    return ca.Function("V", [q, ml], [v])
-
-
 @dataclass(frozen=True)
 class Eq2Fit:
     """Least-squares fit of M11 to the paper's eq. 2.
@@ -210,31 +195,6 @@ def fit_eq2_coefficients(robot: Robot, q_samples) -> Eq2Fit:
     return Eq2Fit(c, combos, float(np.abs(basis @ c - m11).max()))
 
 
-def eq2_exact(m11: sp.Expr) -> dict[str, sp.Expr]:
-    """The four combinations of the constants of eq. 2 that M11 determines, read off the symbolic
-    M11 (with TR8's sums of cosines): the coefficients of cos(2 q2 + 2 q3), cos q3 and cos 2 q2
-    are -(c1 - c4)/2, c2/2 and -(c3 - c5)/2, and c4 + c5 + c6 = M11(q = 0)."""
-    sym = symbols()
-    q2, q3 = sym.q[1], sym.q[2]
-    return {
-        "c1 - c4": -2 * m11.coeff(sp.cos(2 * q2 + 2 * q3)),
-        "c2": 2 * m11.coeff(sp.cos(q3)),
-        "c3 - c5": -2 * m11.coeff(sp.cos(2 * q2)),
-        "c4 + c5 + c6": m11.subs({q: 0 for q in sym.q}),
-    }
-
-
-def eq2_remainder(m11: sp.Expr) -> sp.Expr:
-    """M11 minus eq. 2 rebuilt from :func:`eq2_exact` (choosing c4 = c5 = 0): zero exactly when M11
-    has the structure of eq. 2."""
-    sym = symbols()
-    q2, q3 = sym.q[1], sym.q[2]
-    c = eq2_exact(m11)
-    rebuilt = (c["c1 - c4"] * sp.sin(q2 + q3) ** 2 + c["c2"] * sp.sin(q2 + q3) * sp.sin(q2)
-               + c["c3 - c5"] * sp.sin(q2) ** 2 + c["c4 + c5 + c6"])
-    return trig_normal(m11 - rebuilt)
-
-
 @dataclass
 class Eq2Check:
     """The eq. 2 check of one load: exact combinations, their least-squares fit, the symbolic remainder."""
@@ -242,7 +202,7 @@ class Eq2Check:
     load: float
     exact: dict[str, float]
     fit: Eq2Fit
-    remainder: sp.Expr
+    remainder: object  # a sympy expression, zero when M11 has eq. 2's structure
 
     @property
     def largest_gap(self) -> float:
@@ -253,6 +213,8 @@ class Eq2Check:
 def eq2_check(load: float, q_samples) -> Eq2Check:
     """Check eq. 2 for one load: the symbolic M11 against its structure, and a least-squares fit of
     the constants at the sample poses against the exact combinations."""
-    m11 = mass_matrix_symbolic()[0, 0].subs(symbols().load, sp.nsimplify(load))
-    exact = {k: float(v) for k, v in eq2_exact(m11).items()}
-    return Eq2Check(load, exact, fit_eq2_coefficients(Robot(load), q_samples), eq2_remainder(m11))
+    from . import derivation  # sympy: the reader's path
+
+    m11 = derivation.mass_matrix_symbolic()[0, 0].subs(derivation.symbols().load, derivation.sp.nsimplify(load))
+    exact = {k: float(v) for k, v in derivation.eq2_exact(m11).items()}
+    return Eq2Check(load, exact, fit_eq2_coefficients(Robot(load), q_samples), derivation.eq2_remainder(m11))
