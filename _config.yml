@@ -17,7 +17,7 @@ sphinx:
     html_extra_path: [_mathjax]
     nb_render_markdown_format: myst
     html_show_copyright: false
-    numfig: false  # the captions name the paper's figure they redo; a second numbering would confuse
+    numfig_format: {figure: "Book figure %s"}  # the captions name the paper's figure they redo
     suppress_warnings: ["mystnb.unknown_mime_type"]
 html:
   use_repository_button: false
