@@ -24,11 +24,12 @@ from pathlib import Path
 import numpy as np
 
 from r3lib.errors import ConvergenceError
-from r3lib.hybrid import Outcome, solve
+from r3lib.hybrid import solve
 from r3lib.model import Q_MAX
 from r3lib.problem import Problem
 
 REASONS = (
+    ("a control inside its bounds on an arc (singular arc, or a joint that does not fix tf)", "not a short arc"),
     ("angle bound", "angle"),
     ("touch point", "touch point"),
     ("control between its bounds (singular arc or unresolved cluster)", "lies between its bounds"),
@@ -39,7 +40,7 @@ REASONS = (
     ("verification failed", "violates the necessary conditions"),
     ("collocation failed", "collocation failed"),
 )
-"""Outcome classes of an uncertified maneuver: (label, a phrase of the first attempt's reason)."""
+"""Outcome classes of an uncertified maneuver: (label, a phrase of the last attempt's reason)."""
 
 
 def maneuvers(count: int, seed: int) -> list[dict]:
@@ -51,11 +52,12 @@ def maneuvers(count: int, seed: int) -> list[dict]:
             for k in range(count)]
 
 
-def classify(outcome: Outcome) -> str:
-    if outcome.certified:
+def classify(certified: bool, reason: str | None) -> str:
+    """The outcome class: 'certified', or the class of the last attempt's reason."""
+    if certified:
         return "certified"
-    first = outcome.attempts[0] if outcome.attempts else ""
-    return next((label for label, phrase in REASONS if phrase in first), "other: " + first[:60])
+    last = (reason or "").split("; ")[-1]
+    return next((label for label, phrase in REASONS if phrase in last), "other: " + last[:60])
 
 
 def run_one(m: dict, objective: str, tf: float | None) -> dict:
@@ -63,7 +65,7 @@ def run_one(m: dict, objective: str, tf: float | None) -> dict:
     start = time.perf_counter()
     try:
         outcome = solve(problem)
-        row = {"class": classify(outcome), "tf": outcome.tf, "certified": outcome.certified,
+        row = {"class": classify(outcome.certified, outcome.reason), "tf": outcome.tf, "certified": outcome.certified,
                "collocation_tf": float(outcome.finest.tf), "objective_value": outcome.objective,
                "reason": outcome.reason}
     except (ConvergenceError, ValueError) as err:
@@ -110,7 +112,8 @@ def report(rows: list[dict]) -> None:
     for objective in ("time", "energy"):
         mine = [r for r in rows if r["objective"] == objective]
         print(f"\n== {objective}: {len(mine)} maneuvers ==")
-        for label, n in Counter(r["class"] for r in mine).most_common():
+        classes = [classify(r["certified"], r["reason"]) if "tf" in r else r["class"] for r in mine]
+        for label, n in Counter(classes).most_common():
             print(f"{n:4d}  {label}")
         seconds = np.array([r["seconds"] for r in mine])
         print(f"seconds per maneuver: median {np.median(seconds):.1f}, max {seconds.max():.1f}")
