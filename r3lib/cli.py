@@ -246,55 +246,6 @@ def run_check(args: argparse.Namespace) -> int:
     return 0
 
 
-def _glue_values(argv: list[str]) -> list[str]:
-    """Join value options with their value, so that values starting with '-' are not read as flags."""
-    out, i = [], 0
-    while i < len(argv):
-        if argv[i] in VALUE_OPTIONS and i + 1 < len(argv):
-            out.append(f"{argv[i]}={argv[i + 1]}")
-            i += 2
-        else:
-            out.append(argv[i])
-            i += 1
-    return out
-
-
-def problem_from_args(args: argparse.Namespace) -> Problem:
-    """The :class:`Problem` the options describe (raises ValueError for bad input)."""
-    return Problem(
-        args.q0,
-        args.qf,
-        objective=args.objective,
-        tf=args.tf,
-        load=args.load,
-        umax=args.umax,
-        angle_limits=not args.no_angle_limits,
-        velocity_limits=not args.no_velocity_limits,
-    )
-
-
-def _write_json(result: dict, target: str) -> None:
-    text = json.dumps(result, indent=2)
-    if target == "-":
-        print(text)
-    else:
-        with open(target, "w", encoding="utf-8") as fh:
-            fh.write(text + "\n")
-
-
-def run_table3(args: argparse.Namespace) -> int:
-    """``table3``: solve the four motions of Table 3 and print them next to the paper's (issue 5)."""
-    try:
-        rows = objectives.table3(objectives.table3_motions())
-    except ConvergenceError as err:
-        print(f"error: {err}", file=sys.stderr)
-        return 1
-    print(objectives.format_table3(rows), file=sys.stderr if args.json == "-" else sys.stdout)
-    if args.json is not None:
-        _write_json({"table3": [row.as_dict() for row in rows]}, args.json)
-    return 0
-
-
 def main(argv: list[str] | None = None) -> int:
     """Entry point; returns the exit status: 0 for a result (certified or not), 1 for a solver
     failure that leaves no result, 2 for bad input (a bound violated by the boundary values, a tf

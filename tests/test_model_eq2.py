@@ -1,22 +1,23 @@
-"""Tests of the eq. 2 helpers of r3lib.model (exact combinations, remainder, the check of chapter 1)."""
+"""Tests of the eq. 2 helpers of r3lib.model.derivation and r3lib.model.robot (exact combinations, remainder, the check of chapter 1)."""
 import numpy as np
 import pytest
 import sympy as sp
 
 from r3lib import model
+from r3lib.model import derivation
 
 
 def test_exact_combinations_rebuild_m11_and_a_wrong_structure_leaves_a_remainder():
-    m11 = model.mass_matrix_symbolic()[0, 0].subs(model.symbols().load, 0)
-    assert model.eq2_remainder(m11) == 0
-    q1, q2 = model.symbols().q[0], model.symbols().q[1]
+    m11 = derivation.mass_matrix_symbolic()[0, 0].subs(derivation.symbols().load, 0)
+    assert derivation.eq2_remainder(m11) == 0
+    q1, q2 = derivation.symbols().q[0], derivation.symbols().q[1]
     # a term eq. 2 does not have (it depends on q1) is left over
-    assert model.eq2_remainder(m11 + sp.cos(q1)) != 0
-    exact = model.eq2_exact(m11)
+    assert derivation.eq2_remainder(m11 + sp.cos(q1)) != 0
+    exact = derivation.eq2_exact(m11)
     assert set(exact) == {"c1 - c4", "c2", "c3 - c5", "c4 + c5 + c6"}
     # c4 + c5 + c6 = M11 at q = 0
     assert float(exact["c4 + c5 + c6"]) == pytest.approx(model.Robot(0.0).mass_matrix(np.zeros(3))[0, 0], rel=1e-14)
-    assert float(model.eq2_exact(m11 + 3 * sp.cos(2 * q2))["c3 - c5"]) == pytest.approx(float(exact["c3 - c5"]) - 6)
+    assert float(derivation.eq2_exact(m11 + 3 * sp.cos(2 * q2))["c3 - c5"]) == pytest.approx(float(exact["c3 - c5"]) - 6)
 
 
 @pytest.mark.parametrize("load", [0.0, 15.0])
