@@ -30,6 +30,7 @@ from r3lib.problem import Problem
 
 REASONS = (
     ("a control inside its bounds on an arc (singular arc, or a joint that does not fix tf)", "not a short arc"),
+    ("IPOPT iteration limit on a refined mesh", "Maximum_Iterations_Exceeded"),
     ("angle bound", "angle"),
     ("touch point", "touch point"),
     ("control between its bounds (singular arc or unresolved cluster)", "lies between its bounds"),
@@ -53,10 +54,13 @@ def maneuvers(count: int, seed: int) -> list[dict]:
 
 
 def classify(certified: bool, reason: str | None) -> str:
-    """The outcome class: 'certified', or the class of the last attempt's reason."""
+    """The outcome class: 'certified', or the class of the last attempt's reason (the default reader's,
+    where the bridging reader came after it)."""
     if certified:
         return "certified"
-    last = (reason or "").split("; ")[-1]
+    attempts = (reason or "").split("; ")
+    plain = [a for a in attempts if "(bridging reader)" not in a]  # the default reader's word on the last mesh
+    last = (plain or attempts)[-1]
     return next((label for label, phrase in REASONS if phrase in last), "other: " + last[:60])
 
 

@@ -229,6 +229,17 @@ def _trajectory_dict(t, x, u) -> dict:
             "u": np.asarray(u).tolist()}
 
 
+INTERIOR = "lies between its bounds"
+"""The reader's phrase for a control strictly inside its bounds at consecutive grid points."""
+
+
+def _not_shrinking(spans: list) -> bool:
+    """True when the interior-control region has been found on three meshes in a row and did not
+    shrink to half its length over the last two refinements."""
+    last = spans[-3:]
+    return len(last) == 3 and None not in last and last[-1] > 0.5 * last[0] > 0
+
+
 def solve(problem: Problem, grids=PAPER_GRIDS, rounds: int = REFINEMENT_ROUNDS, nodes: int = 15,
           options: NewtonOptions = NewtonOptions()) -> Outcome:
     """The hybrid method for any maneuver: collocation on ``grids``, then on each mesh the
@@ -244,7 +255,7 @@ def solve(problem: Problem, grids=PAPER_GRIDS, rounds: int = REFINEMENT_ROUNDS, 
     sols = refine(problem, grids)
     attempts, spans = [], []
     for round_ in range(rounds + 1):
-        sol, where = sols[-1], []
+        sol, where, interior = sols[-1], [], []
         for tol in READER_TOLERANCES:
             label = f"{sol.stats.grid} points{'' if tol == Tolerances() else ' (bridging reader)'}"
             try:
@@ -252,6 +263,7 @@ def solve(problem: Problem, grids=PAPER_GRIDS, rounds: int = REFINEMENT_ROUNDS, 
             except StructureError as err:
                 attempts.append(f"{label}: {err}")
                 where += list(err.times)
+                interior += list(err.times) if INTERIOR in str(err) else []
                 continue
             try:
                 return Outcome(problem, sols, hybrid(problem, nodes=nodes, tolerances=tol, options=options,
@@ -261,11 +273,12 @@ def solve(problem: Problem, grids=PAPER_GRIDS, rounds: int = REFINEMENT_ROUNDS, 
                 where += structure.switching_times
         if round_ == rounds or not where:
             break
-        spans.append(max(where) - min(where))
-        if len(spans) >= 3 and spans[-1] > 0.5 * spans[-3] > 0:
-            attempts.append(f"the trouble spots span {spans[-1]:.3g} s on a mesh refined twice there (before "
-                            f"{spans[-3]:.3g} s): not a short arc that refinement resolves, but an arc where a "
-                            "control lies inside its bounds (a singular arc, or a joint that does not fix tf)")
+        spans.append(max(interior) - min(interior) if interior else None)
+        if _not_shrinking(spans):
+            attempts.append(f"a control lies inside its bounds over {spans[-1]:.3g} s on a mesh refined twice there "
+                            f"(before {spans[-3]:.3g} s): not a short arc or cluster that refinement resolves, but "
+                            "an arc where a control lies inside its bounds (a singular arc, or a joint that does "
+                            "not fix tf)")
             break
         try:
             sols.append(solve_collocation(problem, refined_grid(sol.t / sol.tf, np.array(where) / sol.tf),

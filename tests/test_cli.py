@@ -120,7 +120,6 @@ def test_hybrid_uncertified_result_has_a_reason(capsys, monkeypatch):
     assert code == 0 and result["certified"] is False
     assert "a structure the test refuses" in result["reason"] and "13 points" in result["reason"]
     grids = [row["grid"] for row in result["collocation"]]
-    assert grids[:2] == [7, 13] and 3 <= len(grids) <= 2 + hybrid.REFINEMENT_ROUNDS and grids == sorted(grids)
-    assert "refined twice" in result["reason"]  # the refusals did not move: refinement stops
+    assert grids[:2] == [7, 13] and len(grids) == 2 + hybrid.REFINEMENT_ROUNDS and grids == sorted(grids)
     assert result["tf"] == pytest.approx(result["collocation"][-1]["tf"])  # the finest mesh
     assert len(result["trajectory"]["t"]) == grids[-1] and len(result["trajectory"]["u"][0]) == 3
