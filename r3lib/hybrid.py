@@ -77,12 +77,14 @@ class HybridResult:
 
 
 def hybrid(problem: Problem, grids=PAPER_GRIDS, nodes: int = 15, tolerances: Tolerances | None = None,
-           options: NewtonOptions = NewtonOptions(), collocation: list[CollocationSolution] | None = None) -> HybridResult:
+           options: NewtonOptions = NewtonOptions(), collocation: list[CollocationSolution] | None = None,
+           estimated: Structure | None = None) -> HybridResult:
     """Collocation on ``grids``, structure from the last one, multiple shooting, cross-check.
 
     ``nodes`` is the number of shooting nodes (raised to NS + 2 if the structure
     has more switching points).
-    ``collocation`` may pass an already computed refinement sequence.  Raises
+    ``collocation`` may pass an already computed refinement sequence, ``estimated`` the structure
+    already read off its last solution (with ``tolerances``).  Raises
     ConvergenceError (collocation or Newton failed) or StructureError (the
     structure cannot be read, is not supported, or the solution violates the
     necessary conditions).
@@ -92,7 +94,7 @@ def hybrid(problem: Problem, grids=PAPER_GRIDS, nodes: int = 15, tolerances: Tol
     sols = collocation if collocation is not None else refine(problem, grids)
     if not sols:
         raise ValueError("hybrid needs at least one collocation solution")
-    estimated = read_structure(sols[-1], tolerances)
+    estimated = read_structure(sols[-1], tolerances) if estimated is None else estimated
     nodes = max(nodes, estimated.ns + 2)  # at least one node per switching point
     result = shoot(problem, estimated, sols[-1], nodes=nodes, options=options)
     out = HybridResult(problem, list(sols), estimated, result, None)
@@ -145,7 +147,7 @@ def survey(cases: dict[str, Problem]) -> list[ManeuverOutcome]:
             outcomes.append(ManeuverOutcome(name, sols[-1].tf, None, None, str(err)))
             continue
         try:
-            result = hybrid(problem, collocation=sols)
+            result = hybrid(problem, collocation=sols, estimated=structure)
         except StructureError as err:
             outcomes.append(ManeuverOutcome(name, sols[-1].tf, structure, None, str(err)))
             continue
@@ -266,8 +268,8 @@ def solve(problem: Problem, grids=PAPER_GRIDS, rounds: int = REFINEMENT_ROUNDS, 
                 interior += list(err.times) if INTERIOR in str(err) else []
                 continue
             try:
-                return Outcome(problem, sols, hybrid(problem, nodes=nodes, tolerances=tol, options=options,
-                                                     collocation=sols), attempts)
+                return Outcome(problem, sols, hybrid(problem, nodes=nodes, options=options, collocation=sols,
+                                                     estimated=structure), attempts)
             except (StructureError, ConvergenceError) as err:
                 attempts.append(f"{label}: {type(err).__name__}: {err}")
                 where += structure.switching_times

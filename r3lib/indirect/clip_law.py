@@ -87,9 +87,8 @@ class Junction:
 @functools.lru_cache(maxsize=None)
 def margin_function(problem: Problem) -> ca.Function:
     """y -> |W_i| - 2 c_i u_max (positive where joint i is saturated by the clip law)."""
-    y, us = ca.SX.sym("y", cond.NY), ca.SX.sym("us", 3)
-    h = cond.hamiltonian_free_expr(problem, y[: cond.NX], us, y[cond.NX : 2 * cond.NX])
-    w, c = cond.quadratic_coefficients(h, us)
+    y = ca.SX.sym("y", cond.NY)
+    w, c = cond.free_quadratic_coefficients(problem, y[: cond.NX], y[cond.NX : 2 * cond.NX])
     return ca.Function("margin", [y], [ca.fabs(w) - 2 * c * problem.umax])
 
 

@@ -163,14 +163,20 @@ def clipped_stationary_control(w, c, umax: float):
     return -w / ca.fmax(ca.fmax(2 * c, ca.fabs(w) / umax), DENOMINATOR_FLOOR)
 
 
-def _clipped_control(problem: Problem, law, x, lam, joint: int):
-    """u_joint of the clip law: the minimizer of H over |u_joint| <= u_max (eqs. 22, 26), for an
+def free_quadratic_coefficients(problem: Problem, x, lam):
+    """W and c of H^free = ... + W^T u + sum_i c_i u_i^2 (eqs. 16, 26) for the energy and power
+    objectives (H separable and quadratic in u): the clip law and its saturation margin use them."""
+    u_sym = ca.SX.sym("u", 3)
+    return quadratic_coefficients(hamiltonian_free_expr(problem, x, u_sym, lam), u_sym)
+
+
+def _clipped_controls(problem: Problem, law, x, lam):
+    """u of the clip law for every joint: the minimizer of H over |u_i| <= u_max (eqs. 22, 26), for an
     H separable and quadratic in u, on an arc without active state constraints."""
     if problem.objective == "time" or any(law_kind(e) in ("velocity", "angle") for e in law):
         raise ValueError(f"the clip law needs the energy or power objective and no state constraint, got {law}")
-    u_sym = ca.SX.sym("u", 3)
-    w, c = quadratic_coefficients(hamiltonian_free_expr(problem, x, u_sym, lam), u_sym)
-    return clipped_stationary_control(w[joint], c[joint], problem.umax)
+    w, c = free_quadratic_coefficients(problem, x, lam)
+    return clipped_stationary_control(w, c, problem.umax)
 
 
 def _solve_controls(problem: Problem, law, x, lam):
@@ -186,7 +192,7 @@ def _solve_controls(problem: Problem, law, x, lam):
     u_sym = ca.SX.sym("u", 3)
     eta_sym = ca.SX.sym("eta", 3)
     unknowns, residuals = [], []
-    u_parts, eta_parts = [], []
+    u_parts, eta_parts, clipped = [], [], None
     h = hamiltonian_expr(problem, law, x, u_sym, lam, eta_sym)
     hu = ca.gradient(h, u_sym)
     qdd = a + ca.mtimes(b, u_sym)
@@ -197,7 +203,8 @@ def _solve_controls(problem: Problem, law, x, lam):
             eta_parts.append(0)
             continue
         if kind == "clip":
-            u_parts.append(_clipped_control(problem, law, x, lam, i))
+            clipped = _clipped_controls(problem, law, x, lam) if clipped is None else clipped
+            u_parts.append(clipped[i])
             eta_parts.append(0)
             continue
         unknowns.append(u_sym[i])
