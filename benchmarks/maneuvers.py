@@ -53,13 +53,28 @@ def maneuvers(count: int, seed: int) -> list[dict]:
             for k in range(count)]
 
 
+SINGULAR_REASONS = (
+    ("next to a velocity bound or an end point", "start or end of a part"),
+    ("its junction and another event in one grid interval", "fall together"),
+    ("Newton did not converge", "ConvergenceError"),
+    ("the singular control exceeds its bound", "exceeds its bound"),
+    ("verification failed", "violates the necessary conditions"),
+)
+"""Why the singular-arc hypothesis (the default reader with singular arcs) failed: (label, phrase)."""
+
+
 def classify(certified: bool, reason: str | None) -> str:
-    """The outcome class: 'certified', or the class of the last attempt's reason (the default reader's,
-    where the bridging reader came after it)."""
+    """The outcome class: 'certified'; where the singular-arc hypothesis was tried, why it failed;
+    else the class of the last attempt's reason (the default reader's, where the bridging reader
+    came after it)."""
     if certified:
         return "certified"
     attempts = (reason or "").split("; ")
-    plain = [a for a in attempts if "(bridging reader)" not in a]  # the default reader's word on the last mesh
+    singular = [a for a in attempts if "(singular arcs)" in a]
+    if singular:
+        word = next((label for label, phrase in SINGULAR_REASONS if phrase in singular[-1]), singular[-1][:60])
+        return "singular arc tried: " + word
+    plain = [a for a in attempts if "(" not in a.split(":")[0]]  # the default reader's word on the last mesh
     last = (plain or attempts)[-1]
     return next((label for label, phrase in REASONS if phrase in last), "other: " + last[:60])
 

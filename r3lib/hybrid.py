@@ -13,7 +13,7 @@ best uncertified solution with the reason.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -98,7 +98,9 @@ def hybrid(problem: Problem, grids=PAPER_GRIDS, nodes: int = 15, tolerances: Tol
     nodes = max(nodes, estimated.ns + 2)  # at least one node per switching point
     result = shoot(problem, estimated, sols[-1], nodes=nodes, options=options)
     out = HybridResult(problem, list(sols), estimated, result, None)
-    if problem.objective == "time":
+    if problem.objective == "time" and any(a.kind == "singular" for a in estimated.arcs):
+        out.cross_check_note = "no adjoint-free cross-check: singular controls follow from the adjoints"
+    elif problem.objective == "time":
         try:
             out.cross_check = solve_switching_times(problem, estimated, options)
         except (StructureError, ConvergenceError) as err:  # the cross-check does not apply; shooting stands
@@ -168,6 +170,14 @@ READER_TOLERANCES = (Tolerances(), BRIDGING_TOLERANCES)
 """The structure hypotheses tried on every mesh, in order: the default reader, then the one that
 bridges Remark 4's oscillations of qd on a velocity-bound arc."""
 
+SINGULAR_TOLERANCES = tuple(replace(tol, singular=True) for tol in READER_TOLERANCES)
+"""Hypotheses tried next on a mesh where a minimum-time control lies between its bounds: the same
+readers, with such runs read as singular arcs."""
+
+SINGULAR_NODES = 40
+"""Shooting nodes for a structure with singular arcs (the singular control varies fast near its
+junctions; with 15 nodes Newton's region of convergence is too small)."""
+
 
 @dataclass
 class Outcome:
@@ -226,6 +236,13 @@ class Outcome:
         return f"uncertified: {value} from collocation on {self.finest.stats.grid} points; reason: {self.reason}"
 
 
+def _reader_label(tol: Tolerances) -> str:
+    """How an attempt names its reader: '', ' (bridging reader)', ' (singular arcs)', ..."""
+    words = (["bridging reader"] if replace(tol, singular=False) != Tolerances() else []) + \
+        (["singular arcs"] if tol.singular else [])
+    return f" ({', '.join(words)})" if words else ""
+
+
 def _trajectory_dict(t, x, u) -> dict:
     return {"t": [float(v) for v in t], "q": np.asarray(x)[:, :3].tolist(), "qd": np.asarray(x)[:, 3:6].tolist(),
             "u": np.asarray(u).tolist()}
@@ -242,37 +259,52 @@ def _not_shrinking(spans: list) -> bool:
     return len(last) == 3 and None not in last and last[-1] > 0.5 * last[0] > 0
 
 
+def _attempt(problem: Problem, sols: list, tol: Tolerances, nodes: int, options: NewtonOptions,
+             attempts: list, tried: list) -> tuple[HybridResult | None, list, list]:
+    """One structure hypothesis on the last mesh: read it with ``tol``, shoot, verify.  Returns the
+    certified result or None, the times where it met trouble, and the interior-control times."""
+    sol = sols[-1]
+    label = f"{sol.stats.grid} points{_reader_label(tol)}"
+    try:
+        structure = read_structure(sol, tol)
+    except StructureError as err:
+        attempts.append(f"{label}: {err}")
+        return None, list(err.times), list(err.times) if INTERIOR in str(err) else []
+    if structure.arcs in tried:
+        return None, [], []
+    tried.append(structure.arcs)
+    singular = any(a.kind == "singular" for a in structure.arcs)
+    try:
+        return hybrid(problem, nodes=max(nodes, SINGULAR_NODES) if singular else nodes, options=options,
+                      collocation=sols, estimated=structure), [], []
+    except (StructureError, ConvergenceError) as err:
+        attempts.append(f"{label}: {type(err).__name__}: {err}")
+        return None, structure.switching_times, []
+
+
 def solve(problem: Problem, grids=PAPER_GRIDS, rounds: int = REFINEMENT_ROUNDS, nodes: int = 15,
           options: NewtonOptions = NewtonOptions()) -> Outcome:
     """The hybrid method for any maneuver: collocation on ``grids``, then on each mesh the
     structure hypotheses of :data:`READER_TOLERANCES`, each accepted only when Newton converges
     and the verification passes; if none is, the mesh is refined locally (:func:`refined_grid`)
     where the reader met trouble, or around the events of the structure that failed, and the
-    collocation is solved again, warm-started, up to ``rounds`` times.
+    collocation is solved again, warm-started, up to ``rounds`` times.  On the last mesh, where
+    a minimum-time control lies between its bounds, the hypotheses of
+    :data:`SINGULAR_TOLERANCES` (singular arcs) come last.
 
     Returns a certified :class:`Outcome`, or the finest collocation with the reasons.  Raises
     ConvergenceError only when no collocation converged at all, and ValueError
     (InfeasibleProblemError) for an infeasible problem such as a tf below the minimum time.
     """
     sols = refine(problem, grids)
-    attempts, spans = [], []
+    attempts, spans, interior = [], [], []
     for round_ in range(rounds + 1):
-        sol, where, interior = sols[-1], [], []
+        sol, where, interior, tried = sols[-1], [], [], []
         for tol in READER_TOLERANCES:
-            label = f"{sol.stats.grid} points{'' if tol == Tolerances() else ' (bridging reader)'}"
-            try:
-                structure = read_structure(sol, tol)
-            except StructureError as err:
-                attempts.append(f"{label}: {err}")
-                where += list(err.times)
-                interior += list(err.times) if INTERIOR in str(err) else []
-                continue
-            try:
-                return Outcome(problem, sols, hybrid(problem, nodes=nodes, options=options, collocation=sols,
-                                                     estimated=structure), attempts)
-            except (StructureError, ConvergenceError) as err:
-                attempts.append(f"{label}: {type(err).__name__}: {err}")
-                where += structure.switching_times
+            result, trouble, inside = _attempt(problem, sols, tol, nodes, options, attempts, tried)
+            if result is not None:
+                return Outcome(problem, sols, result, attempts)
+            where, interior = where + trouble, interior + inside
         if round_ == rounds or not where:
             break
         spans.append(max(interior) - min(interior) if interior else None)
@@ -288,4 +320,8 @@ def solve(problem: Problem, grids=PAPER_GRIDS, rounds: int = REFINEMENT_ROUNDS, 
         except ConvergenceError as err:
             attempts.append(f"refined mesh: collocation failed: {err}")
             break
+    for tol in SINGULAR_TOLERANCES if interior and problem.objective == "time" else ():
+        result, _, _ = _attempt(problem, sols, tol, nodes, options, attempts, tried)
+        if result is not None:
+            return Outcome(problem, sols, result, attempts)
     return Outcome(problem, sols, None, attempts)

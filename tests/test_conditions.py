@@ -3,6 +3,8 @@ import numpy as np
 import pytest
 
 from r3lib.indirect import conditions as cond
+from r3lib.indirect import state_arcs
+from r3lib.indirect import guess
 from r3lib.indirect import symbolic
 from r3lib.model import drive_matrix
 from r3lib.problem import Problem
@@ -98,7 +100,7 @@ def test_state_arc_matches_full_arc():
     law = ("velocity+", "bang+", "velocity+")
     y = random_y(velocity=[3.0, 0.4, 5.2])
     u_full, _ = as_np(*cond.arc_functions(PAPER, law).controls(y))
-    u_state = np.array(cond.state_arc_functions(PAPER, law).controls(np.r_[y[:6], 0, 0])).ravel()
+    u_state = np.array(state_arcs.state_arc_functions(PAPER, law).controls(np.r_[y[:6], 0, 0])).ravel()
     np.testing.assert_allclose(u_state, u_full, rtol=1e-13)
 
 
@@ -138,7 +140,7 @@ def test_bdd_from_direct_on_velocity_and_angle_arcs():
     x = np.array([[0.1, -1.0, 0.2, 3.0, -0.5, 1.0]])
     lam = np.array([[1.0, 2.0, 3.0, 4.0, 5.0, 6.0]])
     eta = np.array([[0.5, 0.0, 0.25]])
-    out = cond.bdd_from_direct(lam, x, eta, ["velocity", None, "angle"])
+    out = guess.bdd_from_direct(lam, x, eta, ["velocity", None, "angle"])
     expected = lam[0].copy()
     expected[3] -= 0.5 * 2 * 3.0  # velocity: grad S4 = 2 qd1 e4
     expected[2] -= 0.25 * 2 * 1.0  # angle: grad S3^(1) = (2 qd3) e3 + (2 q3) e6
@@ -150,7 +152,7 @@ def test_eta_from_bound_multipliers_is_a_tail_sum():
     t = np.linspace(0, 1, 8)
     qd = np.full(8, 2.0)
     lam = np.array([0, 0, 4.0, 8.0, 4.0, 99.0, 0, 0])  # grid points 1..5 on the arc, 5 excluded
-    eta = cond.eta_from_bound_multipliers(t, qd, lam, 1, 5)
+    eta = guess.eta_from_bound_multipliers(t, qd, lam, 1, 5)
     np.testing.assert_allclose(eta, [0, 4.0, 4.0, 3.0, 1.0, 0.0, 0, 0])
 
 
@@ -168,15 +170,15 @@ def test_bad_input_raises():
     with pytest.raises(ValueError, match="energy or power"):
         cond.arc_functions(PAPER, ("stationary", "bang-", "bang+"))
     with pytest.raises(ValueError, match="needs the adjoints"):
-        cond.state_arc_functions(ENERGY, ("stationary", "bang-", "bang+"))
+        state_arcs.state_arc_functions(ENERGY, ("stationary", "bang-", "bang+"))
     with pytest.raises(ValueError, match="first order"):
         cond.entry_jump("angle", 0, np.zeros(6), 1.0)
     with pytest.raises(ValueError, match="velocity' or 'angle"):
-        cond.constraint_gradient_x("speed", 0, np.zeros(6))
+        guess.constraint_gradient_x("speed", 0, np.zeros(6))
     with pytest.raises(ValueError, match="rows"):
-        cond.bdd_from_direct(np.zeros((3, 6)), np.zeros((2, 6)), np.zeros((3, 3)), [None] * 3)
+        guess.bdd_from_direct(np.zeros((3, 6)), np.zeros((2, 6)), np.zeros((3, 3)), [None] * 3)
     with pytest.raises(ValueError, match="arc indices"):
-        cond.eta_from_bound_multipliers(np.zeros(4), np.ones(4), np.ones(4), 2, 2)
+        guess.eta_from_bound_multipliers(np.zeros(4), np.ones(4), np.ones(4), 2, 2)
 
 
 def test_junction_conditions_text_names_every_event():

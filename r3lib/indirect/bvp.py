@@ -13,7 +13,8 @@ From a :class:`~r3lib.indirect.structure.Structure` the necessary conditions of
   sum T_k = tf (prescribed tf).
 
 Junctions for minimum time (H linear in u): tangency and W~_i = 0 at an entry,
-eta_i = 0 at an exit, W~_j = 0 at a bang-bang switch.  For energy and power (H
+eta_i = 0 at an exit, W~_j = 0 at a bang-bang switch, W~_j = dW~_j/dt = 0 at the
+entry of a singular arc and nothing at its exit (two conditions for two times).  For energy and power (H
 strictly convex in u, a regular Hamiltonian) the control is continuous at every
 junction, u_j(t+) = u_j(t-), plus tangency at an entry
 (:func:`~r3lib.indirect.conditions.control_continuity`).  The control laws plug
@@ -123,6 +124,9 @@ def check_supported(problem: Problem, structure: Structure) -> None:
                 )
         if e.kind == "switch" and problem.objective == "time" and "free" in (e.before.kind, e.after.kind):
             raise StructureError(f"a free (stationary) arc in a minimum-time structure at t = {e.time:.4g}")
+        if e.kind.startswith("singular") and (problem.objective != "time" or "free" in (e.before.kind, e.after.kind)):
+            raise StructureError(f"the singular arc of joint {e.joint} at t = {e.time:.4g} needs a minimum-time "
+                                 "structure with bang arcs next to it")
         if "clipped" in (e.before.kind, e.after.kind):
             raise StructureError(f"a clipped arc of joint {e.joint} has a junction at t = {e.time:.4g}: "
                                  "the clip law covers the whole motion")
@@ -200,6 +204,12 @@ def _junction_residuals(problem: Problem, event: Event, law_before: tuple, law_a
     tangency = [y_minus[3 + j] - event.after.side * problem.qd_max[j]] if event.kind == "entry" else []
     if cond.regular_hamiltonian(problem.objective):
         return tangency + [cond.control_continuity(problem, law_before, law_after, j, y_minus, y_plus)]
+    if event.kind == "singular-entry":  # W~_j = dW~_j/dt = 0 (the exit of a singular arc has no condition)
+        phi0, phi1, _ = cond.singular_functions(problem, law_after)(y_plus)
+        k = cond.singular_joints(law_after).index(j)
+        return [phi0[k], phi1[k]]
+    if event.kind == "singular-exit":
+        return []
     af = cond.arc_functions(problem, law_before)
     if event.kind == "exit":
         _, eta = af.controls(y_minus)

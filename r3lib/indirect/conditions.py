@@ -57,7 +57,7 @@ import numpy as np
 from ..model import casadi_functions, drive_matrix, integrand
 from ..problem import Problem
 
-JOINT_LAWS = ("bang+", "bang-", "velocity+", "velocity-", "angle+", "angle-", "stationary", "clip")
+JOINT_LAWS = ("bang+", "bang-", "velocity+", "velocity-", "angle+", "angle-", "stationary", "clip", "singular")
 """The control laws a joint can follow on an arc."""
 
 NX = 6
@@ -81,7 +81,7 @@ def law_side(entry: str) -> int:
 
 
 def law_kind(entry: str) -> str:
-    """'bang', 'velocity', 'angle', 'stationary' or 'clip'."""
+    """'bang', 'velocity', 'angle', 'stationary', 'clip' or 'singular'."""
     return entry.rstrip("+-")
 
 
@@ -91,7 +91,7 @@ def law_kind(entry: str) -> str:
 
 
 @functools.lru_cache(maxsize=None)
-def _split_dynamics(load: float) -> ca.Function:
+def split_dynamics(load: float) -> ca.Function:
     """qdd = a(x) + B(x) u with B = M^-1 D (eq. 13): Function x[6] -> (a[3], B[3x3])."""
     f = casadi_functions()
     x = ca.SX.sym("x", NX)
@@ -121,7 +121,7 @@ def lambda7(objective: str) -> float:
 
 def hamiltonian_free_expr(problem: Problem, x, u, lam):
     """H^free of eq. 16 (with lambda_7 = 1 for J2, J3 by eq. 23)."""
-    a, b = _split_dynamics(problem.load)(x)
+    a, b = split_dynamics(problem.load)(x)
     qdd = a + ca.mtimes(b, u)
     return (
         ca.dot(lam[:3], x[3:])
@@ -132,7 +132,7 @@ def hamiltonian_free_expr(problem: Problem, x, u, lam):
 
 def hamiltonian_expr(problem: Problem, law, x, u, lam, eta):
     """H of eq. 20: H^free + sum over constrained joints of eta_i S^(k)_i."""
-    a, b = _split_dynamics(problem.load)(x)
+    a, b = split_dynamics(problem.load)(x)
     qdd = a + ca.mtimes(b, u)
     h = hamiltonian_free_expr(problem, x, u, lam)
     for i, entry in enumerate(law):
@@ -180,15 +180,82 @@ def _clipped_controls(problem: Problem, law, x, lam):
 
 
 def _solve_controls(problem: Problem, law, x, lam):
-    """Controls u and multipliers eta on an arc with the given law (eqs. 20, 22, 24, 26).
+    """Controls u and multipliers eta on an arc with the given law (eqs. 20, 22, 24, 26), the
+    singular ones from the second time derivative of their switching functions."""
+    law = check_law(law)
+    singular = singular_joints(law)
+    if not singular:
+        return solve_controls_given(problem, law, x, lam, {})
+    u, eta, _ = _singular_solution(problem, law, x, lam, singular)
+    return u, eta
+
+
+def singular_joints(law) -> list[int]:
+    """The joints (0-based) with a singular control under ``law``."""
+    return [i for i, e in enumerate(law) if law_kind(e) == "singular"]
+
+
+def flow_expr(problem: Problem, law, x, lam, u, eta):
+    """(x', lambda') of eqs. 13 and 21 for given controls u and multipliers eta (expressions)."""
+    a, b = split_dynamics(problem.load)(x)
+    us, es = ca.SX.sym("us", 3), ca.SX.sym("es", 3)
+    h_x = ca.gradient(hamiltonian_expr(problem, law, x, us, lam, es), x)
+    return ca.vertcat(x[3:], a + ca.mtimes(b, u)), -ca.substitute(h_x, ca.vertcat(us, es), ca.vertcat(u, eta))
+
+
+def singular_derivatives(problem: Problem, law, x, lam, u, eta, joints: list[int]):
+    """phi0 = W~_j, phi1 = dW~_j/dt and phi2 = d^2 W~_j/dt^2 along the extremal, for the joints
+    ``joints`` (0-based), with u and eta given as expressions (minimum time, H linear in u).
+
+    On a singular arc W~_j vanishes on an interval, so do all its time derivatives.  For the
+    robot phi1 does not contain u (the first derivative brings in lambda^1 and qd only) and
+    phi2 is affine in u: the singular arc is of order 1, u_j follows from phi2 = 0, and the
+    generalized Legendre-Clebsch (Kelley) condition reads -d(phi2)/du_j >= 0.
+    """
+    if problem.objective != "time":
+        raise ValueError("singular arcs are a minimum-time law (H linear in u); J2 and J3 have stationary controls")
+    y = ca.vertcat(x, lam)
+    ydot = ca.vertcat(*flow_expr(problem, law, x, lam, u, eta))
+    us = ca.SX.sym("us", 3)
+    hu = ca.gradient(hamiltonian_expr(problem, law, x, us, lam, eta), us)
+    phi0 = ca.vertcat(*[hu[j] for j in joints])
+    phi1 = ca.jtimes(phi0, y, ydot)
+    return phi0, phi1, ca.jtimes(phi1, y, ydot)
+
+
+def _singular_solution(problem: Problem, law, x, lam, singular: list[int]):
+    """u and eta with the singular controls from phi2 = 0, and (phi0, phi1, d phi2/du_s)."""
+    u_s = ca.SX.sym("u_s", len(singular))
+    zero = ca.DM.zeros(u_s.shape)
+    u_vec, eta_vec = solve_controls_given(problem, law, x, lam, {i: u_s[k] for k, i in enumerate(singular)})
+    phi0, phi1, phi2 = singular_derivatives(problem, law, x, lam, u_vec, eta_vec, singular)
+    gain = ca.substitute(ca.jacobian(phi2, u_s), u_s, zero)
+    u_sol = -ca.solve(gain, ca.substitute(phi2, u_s, zero))
+    rest = [ca.substitute(e, u_s, u_sol) for e in (u_vec, eta_vec, phi0, phi1)]
+    return rest[0], rest[1], (rest[2], rest[3], gain)
+
+
+@functools.lru_cache(maxsize=None)
+def singular_functions(problem: Problem, law) -> ca.Function:
+    """y -> (phi0, phi1, gain) on an arc with singular joints: W~_s, its time derivative (both
+    vanish at the entry of a singular arc and on it) and gain = d(phi2)/du_s, whose negative is
+    the matrix of the generalized Legendre-Clebsch condition (:func:`singular_derivatives`)."""
+    law = check_law(law)
+    y = ca.SX.sym("y", NY)
+    _, _, (phi0, phi1, gain) = _singular_solution(problem, law, y[:NX], y[NX : 2 * NX], singular_joints(law))
+    return ca.Function("singular", [y], [phi0, phi1, gain], ["y"], ["phi0", "phi1", "gain"])
+
+
+def solve_controls_given(problem: Problem, law, x, lam, given: dict):
+    """Controls and eta of the non-singular joints (eqs. 20, 22, 24, 26), the singular ones
+    ``given`` as expressions.
 
     Bang controls are fixed; boundary controls keep qdd_i at its target,
     eta_i makes dH/du_i = 0 for constrained joints, stationary controls make
     dH/du_j = 0.  All of it is linear in the unknowns (u_A, u_S, eta_A).
     """
-    law = check_law(law)
     umax = problem.umax
-    a, b = _split_dynamics(problem.load)(x)
+    a, b = split_dynamics(problem.load)(x)
     u_sym = ca.SX.sym("u", 3)
     eta_sym = ca.SX.sym("eta", 3)
     unknowns, residuals = [], []
@@ -198,8 +265,8 @@ def _solve_controls(problem: Problem, law, x, lam):
     qdd = a + ca.mtimes(b, u_sym)
     for i, entry in enumerate(law):
         kind = law_kind(entry)
-        if kind == "bang":
-            u_parts.append(law_side(entry) * umax)
+        if kind in ("bang", "singular"):
+            u_parts.append(given[i] if kind == "singular" else law_side(entry) * umax)
             eta_parts.append(0)
             continue
         if kind == "clip":
@@ -232,26 +299,6 @@ def _solve_controls(problem: Problem, law, x, lam):
     return u_vec, eta_vec
 
 
-def _state_controls(problem: Problem, law, x):
-    """Controls that do not need adjoints: bang and boundary controls only (cross-check)."""
-    law = check_law(law)
-    if any(law_kind(e) == "stationary" for e in law):
-        raise ValueError(f"law {law} has a stationary control, which needs the adjoints")
-    a, b = _split_dynamics(problem.load)(x)
-    u_sym = ca.SX.sym("u", 3)
-    qdd = a + ca.mtimes(b, u_sym)
-    fixed = {i: law_side(e) * problem.umax for i, e in enumerate(law) if law_kind(e) == "bang"}
-    active = [i for i in range(3) if i not in fixed]
-    u_vec = ca.vertcat(*[fixed.get(i, u_sym[i]) for i in range(3)])
-    if not active:
-        return u_vec
-    z = ca.vertcat(*[u_sym[i] for i in active])
-    r = ca.vertcat(*[qdd[i] - constraint_target_qdd(law_kind(law[i]), x[i], x[3 + i]) for i in active])
-    r = ca.substitute(r, u_sym, u_vec)
-    z_sol = -ca.solve(ca.jacobian(r, z), ca.substitute(r, z, ca.DM.zeros(z.shape)))
-    return ca.substitute(u_vec, z, z_sol)
-
-
 # --------------------------------------------------------------------------
 # Arc functions (what shooting integrates)
 # --------------------------------------------------------------------------
@@ -273,7 +320,7 @@ class ArcFunctions:
     switching: ca.Function
 
 
-def _quadratures(x, u):
+def quadratures(x, u):
     return ca.vertcat(integrand("energy", x[3:], u), integrand("power", x[3:], u))
 
 
@@ -285,10 +332,10 @@ def _arc_functions_cached(problem: Problem, law: tuple[str, str, str]) -> ArcFun
     xs, us, es = ca.SX.sym("xs", NX), ca.SX.sym("us", 3), ca.SX.sym("es", 3)
     h_fun = ca.Function("H", [xs, us, lam, es], [hamiltonian_expr(problem, law, xs, us, lam, es)])
     h_x = ca.Function("Hx", [xs, us, lam, es], [ca.gradient(h_fun(xs, us, lam, es), xs)])
-    a, b = _split_dynamics(problem.load)(x)
+    a, b = split_dynamics(problem.load)(x)
     xdot = ca.vertcat(x[3:], a + ca.mtimes(b, u))
     lamdot = -h_x(x, u, lam, eta)
-    rhs = ca.Function("rhs", [y], [ca.vertcat(xdot, lamdot, _quadratures(x, u))], ["y"], ["ydot"])
+    rhs = ca.Function("rhs", [y], [ca.vertcat(xdot, lamdot, quadratures(x, u))], ["y"], ["ydot"])
     w = ca.mtimes(b.T, lam[3:6])
     w_tilde = ca.gradient(h_fun(x, us, lam, eta), us)
     w_tilde = ca.substitute(w_tilde, us, u)
@@ -306,51 +353,9 @@ def arc_functions(problem: Problem, law) -> ArcFunctions:
     return _arc_functions_cached(problem, check_law(law))
 
 
-@dataclass(frozen=True)
-class StateArcFunctions:
-    """Adjoint-free arc: z = (x[6], int sum u^2, int sum (qd u)^2), ``rhs(z)``, ``controls(z) -> u``."""
-
-    law: tuple[str, str, str]
-    rhs: ca.Function
-    controls: ca.Function
-
-
-@functools.lru_cache(maxsize=None)
-def _state_arc_cached(problem: Problem, law: tuple[str, str, str]) -> StateArcFunctions:
-    z = ca.SX.sym("z", NX + 2)
-    x = z[:NX]
-    u = _state_controls(problem, law, x)
-    a, b = _split_dynamics(problem.load)(x)
-    zdot = ca.vertcat(x[3:], a + ca.mtimes(b, u), _quadratures(x, u))
-    return StateArcFunctions(
-        law=law,
-        rhs=ca.Function("rhs_state", [z], [zdot], ["z"], ["zdot"]),
-        controls=ca.Function("u", [z], [u], ["z"], ["u"]),
-    )
-
-
-def state_arc_functions(problem: Problem, law) -> StateArcFunctions:
-    """Arc functions of the state equations alone, for laws without stationary controls."""
-    return _state_arc_cached(problem, check_law(law))
-
-
 # --------------------------------------------------------------------------
 # Junctions and the relation to the collocation's estimates (Remark 5)
 # --------------------------------------------------------------------------
-
-
-def constraint_gradient_x(kind: str, joint: int, x: np.ndarray) -> np.ndarray:
-    """grad_x of S^(k-1): of S_{3+i} = qd_i^2 - qd_max^2 (velocity, k=1) or of
-    S_i^(1) = 2 q_i qd_i (angle, k=2); ``joint`` is 0-based."""
-    g = np.zeros(NX)
-    if kind == "velocity":
-        g[3 + joint] = 2 * x[3 + joint]
-    elif kind == "angle":
-        g[joint] = 2 * x[3 + joint]
-        g[3 + joint] = 2 * x[joint]
-    else:
-        raise ValueError(f"constraint kind must be 'velocity' or 'angle', got {kind!r}")
-    return g
 
 
 def entry_jump(kind: str, joint: int, x, nu):
@@ -398,46 +403,3 @@ def control_continuity(problem: Problem, law_before, law_after, joint: int, y_mi
     u_minus, _ = arc_functions(problem, law_before).controls(y_minus)
     u_plus, _ = arc_functions(problem, law_after).controls(y_plus)
     return u_plus[joint] - u_minus[joint]
-
-
-def bdd_from_direct(lam_tilde: np.ndarray, x: np.ndarray, eta: np.ndarray, kinds) -> np.ndarray:
-    """lambda_BDD = lambda~ - sum_i eta_i grad_x S_i^(k-1) (Remark 5), pointwise.
-
-    Checked numerically for velocity arcs (first order) on the paper's maneuver;
-    the angle (second order) case follows from the same identity
-    H_BDD = (lambda + eta grad_x S^(1))^T f but has not been checked on a solution.
-
-    ``lam_tilde``, ``x``: (N, 6); ``eta``: (N, 3) BDD multipliers (zero off the
-    arcs); ``kinds``: per joint 'velocity', 'angle' or None.
-    """
-    lam_tilde, x, eta = (np.atleast_2d(np.asarray(v, dtype=float)) for v in (lam_tilde, x, eta))
-    if lam_tilde.shape[1] < NX or x.shape[1] < NX or eta.shape[1] != 3 or len({len(lam_tilde), len(x), len(eta)}) != 1:
-        raise ValueError("lam_tilde and x need N rows of at least 6 columns, eta N rows of 3")
-    out = lam_tilde[:, :NX].copy()
-    for j, kind in enumerate(kinds):
-        if kind is None:
-            continue
-        for k in range(len(out)):
-            if eta[k, j] != 0.0:
-                out[k] -= eta[k, j] * constraint_gradient_x(kind, j, x[k])
-    return out
-
-
-def eta_from_bound_multipliers(t: np.ndarray, qd: np.ndarray, lam_qd: np.ndarray, start: int, end: int) -> np.ndarray:
-    """BDD multiplier eta_i(t_k) of a velocity-bound arc on grid points start..end (inclusive).
-
-    Direct adjoining puts a multiplier eta~ on S_{3+i} itself; on a first order
-    arc eta_BDD(t) = int_t^{t_exit} eta~ ds, and the collocation's bound
-    multiplier of qd_i at t_k approximates 2 qd_i eta~(t_k) times a weight.  So
-    eta(t_k) = sum_{k' >= k, interior of the arc} lam_x(qd_i, k') / (2 qd_i(t_k')).
-    The first and last grid points of the arc are excluded (they carry the junctions).
-    """
-    if not (0 <= start < end < len(t)):
-        raise ValueError(f"arc indices must satisfy 0 <= start < end < {len(t)}, got {start}, {end}")
-    eta = np.zeros(len(t))
-    terms = np.zeros(len(t))
-    inner = slice(start + 1, end)
-    terms[inner] = lam_qd[inner] / (2 * qd[inner])
-    tail = np.cumsum(terms[::-1])[::-1]
-    eta[start : end + 1] = tail[start : end + 1]
-    return eta

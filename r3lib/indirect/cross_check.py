@@ -16,6 +16,7 @@ import numpy as np
 from ..errors import StructureError
 from ..problem import Problem
 from . import conditions as cond
+from .state_arcs import state_arc_functions
 from .bvp import check_supported
 from .integrators import state_integrator
 from .newton import NewtonOptions, damped_newton, positive_lengths
@@ -56,7 +57,7 @@ def _cross_check_residual(problem: Problem, structure: Structure) -> tuple[ca.Fu
             side = event.after.side if event.kind == "entry" else event.side
             res.append(zz[3 + j] - side * problem.qd_max[j])
         if event is not None and event.kind == "touch":
-            res.append(cond.state_arc_functions(problem, law).rhs(zz)[3 + event.joint - 1])
+            res.append(state_arc_functions(problem, law).rhs(zz)[3 + event.joint - 1])
     res.append(zz[: cond.NX] - ca.DM(problem.xf[: cond.NX]))
     return ca.Function("cross", [lengths], [ca.vertcat(*res)]), ca.Function("end", [lengths], [zz])
 

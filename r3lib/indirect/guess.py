@@ -2,7 +2,7 @@
 
 The collocation's adjoint estimates belong to the direct-adjoining form; on
 velocity-bound arcs they are converted to the BDD adjoints of the BVP
-(:func:`~r3lib.indirect.conditions.bdd_from_direct`), with eta estimated from the
+(:func:`bdd_from_direct`), with eta estimated from the
 bound multipliers of qd.
 """
 from __future__ import annotations
@@ -15,9 +15,66 @@ from .bvp import Layout
 from .structure import Structure
 
 
+def constraint_gradient_x(kind: str, joint: int, x: np.ndarray) -> np.ndarray:
+    """grad_x of S^(k-1): of S_{3+i} = qd_i^2 - qd_max^2 (velocity, k=1) or of
+    S_i^(1) = 2 q_i qd_i (angle, k=2); ``joint`` is 0-based."""
+    g = np.zeros(cond.NX)
+    if kind == "velocity":
+        g[3 + joint] = 2 * x[3 + joint]
+    elif kind == "angle":
+        g[joint] = 2 * x[3 + joint]
+        g[3 + joint] = 2 * x[joint]
+    else:
+        raise ValueError(f"constraint kind must be 'velocity' or 'angle', got {kind!r}")
+    return g
+
+
+def bdd_from_direct(lam_tilde: np.ndarray, x: np.ndarray, eta: np.ndarray, kinds) -> np.ndarray:
+    """lambda_BDD = lambda~ - sum_i eta_i grad_x S_i^(k-1) (Remark 5), pointwise.
+
+    Checked numerically for velocity arcs (first order) on the paper's maneuver;
+    the angle (second order) case follows from the same identity
+    H_BDD = (lambda + eta grad_x S^(1))^T f but has not been checked on a solution.
+
+    ``lam_tilde``, ``x``: (N, 6); ``eta``: (N, 3) BDD multipliers (zero off the
+    arcs); ``kinds``: per joint 'velocity', 'angle' or None.
+    """
+    lam_tilde, x, eta = (np.atleast_2d(np.asarray(v, dtype=float)) for v in (lam_tilde, x, eta))
+    if lam_tilde.shape[1] < cond.NX or x.shape[1] < cond.NX or eta.shape[1] != 3 or len({len(lam_tilde), len(x), len(eta)}) != 1:
+        raise ValueError("lam_tilde and x need N rows of at least 6 columns, eta N rows of 3")
+    out = lam_tilde[:, :cond.NX].copy()
+    for j, kind in enumerate(kinds):
+        if kind is None:
+            continue
+        for k in range(len(out)):
+            if eta[k, j] != 0.0:
+                out[k] -= eta[k, j] * constraint_gradient_x(kind, j, x[k])
+    return out
+
+
+def eta_from_bound_multipliers(t: np.ndarray, qd: np.ndarray, lam_qd: np.ndarray, start: int, end: int) -> np.ndarray:
+    """BDD multiplier eta_i(t_k) of a velocity-bound arc on grid points start..end (inclusive).
+
+    Direct adjoining puts a multiplier eta~ on S_{3+i} itself; on a first order
+    arc eta_BDD(t) = int_t^{t_exit} eta~ ds, and the collocation's bound
+    multiplier of qd_i at t_k approximates 2 qd_i eta~(t_k) times a weight.  So
+    eta(t_k) = sum_{k' >= k, interior of the arc} lam_x(qd_i, k') / (2 qd_i(t_k')).
+    The first and last grid points of the arc are excluded (they carry the junctions).
+    """
+    if not (0 <= start < end < len(t)):
+        raise ValueError(f"arc indices must satisfy 0 <= start < end < {len(t)}, got {start}, {end}")
+    eta = np.zeros(len(t))
+    terms = np.zeros(len(t))
+    inner = slice(start + 1, end)
+    terms[inner] = lam_qd[inner] / (2 * qd[inner])
+    tail = np.cumsum(terms[::-1])[::-1]
+    eta[start : end + 1] = tail[start : end + 1]
+    return eta
+
+
 def collocation_eta(sol, structure: Structure) -> np.ndarray:
     """BDD multipliers eta (N, 3) on the velocity-bound arcs, estimated from the
-    collocation's bound multipliers of qd (see :func:`conditions.eta_from_bound_multipliers`)."""
+    collocation's bound multipliers of qd (see :func:`eta_from_bound_multipliers`)."""
     t = np.asarray(sol.t)
     eta = np.zeros((len(t), 3))
     for arc in structure.arcs:
@@ -26,7 +83,7 @@ def collocation_eta(sol, structure: Structure) -> np.ndarray:
         j = arc.joint - 1
         a = int(np.argmin(np.abs(t - arc.start)))
         b = max(a + 1, int(np.argmin(np.abs(t - arc.end))) - 1)
-        eta[:, j] += cond.eta_from_bound_multipliers(t, sol.x[:, 3 + j], sol.bound_multipliers["qd"][:, j], a, b)
+        eta[:, j] += eta_from_bound_multipliers(t, sol.x[:, 3 + j], sol.bound_multipliers["qd"][:, j], a, b)
     return eta
 
 
@@ -35,7 +92,7 @@ def collocation_adjoints(sol, structure: Structure) -> tuple[np.ndarray, np.ndar
     eta = collocation_eta(sol, structure)
     kinds = ["velocity" if any(a.kind == "velocity-bound" for a in structure.joint_arcs(j)) else None
              for j in (1, 2, 3)]
-    lam = cond.bdd_from_direct(sol.costate[:, : cond.NX], sol.x[:, : cond.NX], eta, kinds)
+    lam = bdd_from_direct(sol.costate[:, : cond.NX], sol.x[:, : cond.NX], eta, kinds)
     return lam, eta
 
 

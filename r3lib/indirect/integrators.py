@@ -16,6 +16,7 @@ import numpy as np
 
 from ..problem import Problem
 from . import conditions as cond
+from .state_arcs import state_arc_functions
 
 NXL = 2 * cond.NX
 """ODEs of the BVP: 6 states and 6 adjoints (the two integrals ride along in dense output only)."""
@@ -71,7 +72,7 @@ def segment_integrator(problem: Problem, law: tuple, fraction: float, options: C
 @functools.lru_cache(maxsize=None)
 def state_integrator(problem: Problem, law: tuple, options: CvodesOptions = CvodesOptions()) -> ca.Function:
     """Integrator of the state equations (and the two integrals) alone, for the adjoint-free cross-check."""
-    rhs = cond.state_arc_functions(problem, law).rhs
+    rhs = state_arc_functions(problem, law).rhs
     z = ca.SX.sym("z", cond.NX + 2)
     p = ca.SX.sym("T")
     return ca.integrator("state", "cvodes", {"x": z, "p": p, "ode": p * rhs(z)}, 0.0, 1.0, options.as_dict())

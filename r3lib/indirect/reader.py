@@ -34,12 +34,17 @@ class Tolerances:
         bridged if there are at most ``gap_points`` in a row and none is farther
         than ``gap_depth`` (relative) from the bound.
     control : relative distance to u_max that counts as saturated.
+    singular : read a minimum-time control that lies inside its bounds at two or more
+        consecutive grid points as a singular arc (else that is refused); single saturated
+        grid points between such runs are bridged (the collocation's control rings on a
+        singular arc, as it oscillates on a constrained one, Remark 4).
     """
 
     state: float = 1e-5
     gap_points: int = 2
     gap_depth: float = 0.05
     control: float = 1e-3
+    singular: bool = False
 
 
 BRIDGING_TOLERANCES = Tolerances(gap_points=8, gap_depth=1e-3)
@@ -110,6 +115,8 @@ def _control_segments(t, u, umax, lo, hi, t_end, tol: Tolerances, joint: int, ob
     (a part of the motion where joint j is not on a state constraint)."""
     sat = np.where(np.abs(u) >= umax * (1 - tol.control), np.sign(u), 0).astype(int)
     if objective == "time":
+        if tol.singular:
+            return _singular_segments(t, sat, lo, hi, t_end, joint)
         return _bang_segments(t, sat, lo, hi, t_end, joint)
     return _saturation_segments(t, sat, lo, hi, t_end, joint)
 
@@ -143,6 +150,52 @@ def _bang_segments(t, sat, lo, hi, t_end, joint) -> list[Arc]:
                              "a cluster of switches", clusters)
     arcs.append(Arc("control-bound", joint, start, t_end, side))
     return arcs
+
+
+SINGULAR = 2
+"""Label of a grid point on a singular arc in :func:`_singular_segments`."""
+
+
+def _singular_segments(t, sat, lo, hi, t_end, joint) -> list[Arc]:
+    """Bang and singular arcs of a time optimal control at grid points lo..hi.
+
+    Runs of two or more unsaturated grid points are singular arcs, joined across single
+    saturated points (ringing); a single unsaturated point is a bang-bang switch.  Each arc
+    starts at its first grid point (Table 2's convention).  A singular arc at the start or end
+    of the part (t = 0, tf, or next to a velocity-bound arc) is refused.
+    """
+    labels = np.array(sat[lo : hi + 1], dtype=int)
+    for a, b in _runs(labels == 0):
+        if b > a:
+            labels[a : b + 1] = SINGULAR
+    for a, b in _runs(labels != SINGULAR):
+        if a == b and 0 < a < len(labels) - 1:
+            labels[a] = SINGULAR
+    for k in range(len(labels) - 2, -1, -1):  # an isolated unsaturated point takes the label after it
+        if labels[k] == 0:
+            labels[k] = labels[k + 1]
+    if labels[-1] == 0 and len(labels) > 1:  # ... or, at the end of the part, the one before it
+        labels[-1] = labels[-2]
+    if labels[-1] == 0:
+        raise StructureError(f"u{joint} never reaches a bound on [{t[lo]:.4g}, {t_end:.4g}]", (t[lo], t_end))
+    if SINGULAR in (labels[0], labels[-1]):
+        where = t[lo] if labels[0] == SINGULAR else t_end
+        raise StructureError(f"u{joint} lies inside its bounds at t = {where:.4g}, the start or end of a part of "
+                             "the motion: a singular arc there is not implemented", (where,))
+    arcs, start = [], t[lo]
+    runs = [(a, b) for a, b in _label_runs(labels)]
+    for (a, b), nxt in zip(runs, runs[1:] + [None]):
+        end = t_end if nxt is None else t[lo + nxt[0]]
+        kind, side = ("singular", 0) if labels[a] == SINGULAR else ("control-bound", int(labels[a]))
+        arcs.append(Arc(kind, joint, start, end, side))
+        start = end
+    return arcs
+
+
+def _label_runs(labels: np.ndarray) -> list[tuple[int, int]]:
+    """Index ranges of equal consecutive labels."""
+    cuts = [0] + [k for k in range(1, len(labels)) if labels[k] != labels[k - 1]] + [len(labels)]
+    return [(a, b - 1) for a, b in zip(cuts[:-1], cuts[1:])]
 
 
 def _index(t, time) -> int:
@@ -252,6 +305,8 @@ def refined_time(sol, before: Arc, after: Arc) -> float:
     j = before.joint - 1
     k = int(np.argmin(np.abs(t - after.start)))
     if "angle-bound" in (before.kind, after.kind):
+        return float(t[k])
+    if "singular" in (before.kind, after.kind):  # Table 2's time: the collocation control rings there
         return float(t[k])
     if "free" in (before.kind, after.kind):
         return _free_junction_time(sol, before, after, int(np.searchsorted(t, after.start)))

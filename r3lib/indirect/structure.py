@@ -2,8 +2,9 @@
 
 A :class:`Structure` is, per joint, a sequence of arcs covering [0, tf]:
 ``control-bound`` (u_j = +-u_max), ``velocity-bound`` (qd_j on its bound,
-eq. 11), ``angle-bound`` (q_j on its bound, eq. 10) or ``free`` (u_j strictly
-inside its bounds, energy and power objectives).  The junctions between
+eq. 11), ``angle-bound`` (q_j on its bound, eq. 10), ``free`` (u_j strictly
+inside its bounds, energy and power objectives) or ``singular`` (u_j inside its
+bounds, minimum time).  The junctions between
 consecutive arcs of a joint are the switching points: *entry* and *exit* of a
 state constraint and bang-bang *switch* of a control (or a free control reaching its bound).
 
@@ -18,15 +19,17 @@ from dataclasses import dataclass, field
 
 from ..errors import StructureError
 
-ARC_KINDS = ("control-bound", "velocity-bound", "angle-bound", "free", "clipped")
+ARC_KINDS = ("control-bound", "velocity-bound", "angle-bound", "free", "clipped", "singular")
 """Kinds of arcs (a joint is on exactly one at any time).  A ``clipped`` arc follows the
 clip law of :mod:`r3lib.indirect.conditions` (the stationary control clipped to the
-bound): its free and saturated parts are not told apart (:mod:`r3lib.indirect.clip_law`)."""
+bound): its free and saturated parts are not told apart (:mod:`r3lib.indirect.clip_law`).  On a ``singular``
+arc of a minimum-time motion the switching function of u_j vanishes on an interval and u_j lies
+inside its bounds (:func:`r3lib.indirect.conditions.singular_derivatives`)."""
 
 _LAW_OF_KIND = {"control-bound": "bang", "velocity-bound": "velocity", "angle-bound": "angle", "free": "stationary",
-                "clipped": "clip"}
+                "clipped": "clip", "singular": "singular"}
 
-_UNSIDED = ("free", "clipped")
+_UNSIDED = ("free", "clipped", "singular")
 
 
 @dataclass(frozen=True)
@@ -51,7 +54,7 @@ class Arc:
         if not self.start < self.end:
             raise ValueError(f"an arc needs start < end, got [{self.start}, {self.end}]")
         if (self.side == 0) != (self.kind in _UNSIDED) or self.side not in (-1, 0, 1):
-            raise ValueError(f"side must be +-1 for a {self.kind} arc and 0 for a free or clipped one, "
+            raise ValueError(f"side must be +-1 for a {self.kind} arc and 0 for a free, clipped or singular one, "
                              f"got {self.side!r}")
 
     @property
@@ -79,7 +82,7 @@ class Touch:
 
 @dataclass(frozen=True)
 class Event:
-    """A switching point: ``kind`` 'entry', 'exit', 'switch' or 'touch' of joint ``joint`` (1..3)
+    """A switching point: ``kind`` 'entry', 'exit', 'switch', 'touch', 'singular-entry' or 'singular-exit' of joint ``joint`` (1..3)
     at estimated time ``time``, between arcs ``before`` and ``after`` of that joint (the same
     arc for a touch point)."""
 
@@ -182,6 +185,10 @@ def _event_kind(before: Arc, after: Arc) -> str:
         return "entry"
     if before.kind in ("velocity-bound", "angle-bound"):
         return "exit"
+    if after.kind == "singular":
+        return "singular-entry"
+    if before.kind == "singular":
+        return "singular-exit"
     return "switch"
 
 

@@ -18,6 +18,9 @@ def junction_conditions_text() -> list[tuple[str, str]]:
          "qd_i(t_e) = +-qd_i,max;  W~_i(t_e-) = 0;  lambda(t_e+) = lambda(t_e-) - nu_i dS_{3+i}/dx, nu_i >= 0"),
         ("exit of qd_i from its bound at t_x", "eta_i(t_x-) = 0;  lambda continuous"),
         ("bang-bang switch of u_j at t_s", "W~_j(t_s) = 0  (W~_j = dH/du_j, with the eta terms of active constraints)"),
+        ("entry of u_j into a singular arc at t_1", "W~_j(t_1) = 0;  dW~_j/dt(t_1) = 0  (on the arc d^2W~_j/dt^2 = 0 "
+         "gives u_j)"),
+        ("exit of u_j from a singular arc at t_2", "none (W~_j and its derivative stay zero on the arc)"),
         ("t = 0", "x(0) = x0"),
         ("t = tf", "x(tf) = xf;  H(tf) = -1 for the free final time (eq. 25)"),
     ]
@@ -120,3 +123,26 @@ def symbolic_arc_formulas(active: tuple[int, ...]):
         eta_full[i] = eta[k]
     w_tilde = sp.Matrix([w[j] + sum(2 * qd[i] * eta_full[i] * b[i, j] for i in active) for j in range(3)])
     return u_a, eta, w_tilde.applyfunc(sp.simplify)
+
+
+def one_joint_singular_arc() -> dict:
+    """A single joint, q'' = a(q, qd) + b(q) u, minimum time (H = lambda1 qd + lambda2 qdd): the
+    switching function W = lambda2 b and its time derivatives along the extremal (sympy).
+
+    Returns W, dW/dt, d^2W/dt^2 and the coefficient of u in d^2W/dt^2.  dW/dt does not contain
+    u (a singular arc would be of order 1); but W = dW/dt = 0 with b != 0 forces
+    lambda1 = lambda2 = 0 and H = 0, which contradicts H = -1 (eq. 25): a single joint has no
+    singular arc in minimum time, only the coupling of several joints allows one.
+    """
+    import sympy as sp  # sympy only for the formulas shown to the reader
+
+    t = sp.Symbol("t")
+    u = sp.Symbol("u")
+    q, qd, l1, l2 = (sp.Function(n)(t) for n in ("q", "qd", "lambda1", "lambda2"))
+    a, b = sp.Function("a")(q, qd), sp.Function("b")(q)
+    h = l1 * qd + l2 * (a + b * u)
+    flow = {q.diff(t): qd, qd.diff(t): a + b * u, l1.diff(t): -h.diff(q), l2.diff(t): -h.diff(qd)}
+    w = sp.expand(h.diff(u))
+    w1 = sp.expand(w.diff(t).subs(flow))
+    w2 = sp.expand(w1.diff(t).subs(flow))
+    return {"W": w, "dW": w1, "d2W": w2, "gain": sp.simplify(w2.coeff(u)), "dW_has_u": w1.has(u)}

@@ -3,8 +3,9 @@
 :func:`verify` checks the terminal conditions, H = -1 (minimum time, eq. 25) or
 H constant (prescribed tf), the signs of the switching functions on bang arcs
 (eq. 24), eta >= 0 on constrained arcs, nu >= 0 at entries, the bounds between
-the nodes (eqs. 9-11), and for energy and power dH/du = 0 on free controls and
-the continuity of u at the junctions.  A solution that fails any check is never
+the nodes (eqs. 9-11), for energy and power dH/du = 0 on free controls and
+the continuity of u at the junctions, and on singular arcs W~_j = 0 and the
+generalized Legendre-Clebsch condition.  A solution that fails any check is never
 returned as certified.
 """
 from __future__ import annotations
@@ -27,6 +28,8 @@ VERIFICATION_TOLERANCES = {
     "bound_violation": 1e-9,
     "stationarity": 1e-8,
     "control_jump": 1e-8,
+    "singular_switching": 1e-8,
+    "legendre_clebsch_min": 0.0,
 }
 """Pass criteria of :func:`verify` (max of the first, second, third and sixth; min of eta and nu;
 H constant: for minimum time max |H + 1| (eq. 25), for a prescribed tf (energy, power)
@@ -36,7 +39,7 @@ for energy and power also max |dH/du_j| on the free controls and the largest rel
 at a junction, both zero for a regular Hamiltonian)."""
 
 _MAX_CHECKS = ("terminal_error", "switching_sign_violation", "bound_violation",
-               "stationarity", "control_jump")
+               "stationarity", "control_jump", "singular_switching")
 
 
 SATURATED_RTOL = (1e-12, 1e-6)
@@ -78,6 +81,26 @@ def _sign_violation(traj: Trajectory, kinds: np.ndarray, sides: np.ndarray) -> f
     return worst if np.isfinite(worst) else 0.0
 
 
+def singular_checks(problem: Problem, traj: Trajectory, laws: list) -> dict:
+    """On the singular arcs (minimum time): max |W~_j| / max |W~_j| (zero on the arc) and the
+    smallest eigenvalue of -d(phi2)/du_s, the generalized Legendre-Clebsch (Kelley) matrix of
+    :func:`~r3lib.indirect.conditions.singular_derivatives` (> 0 for a regular singular arc)."""
+    switching, kelley = 0.0, np.inf
+    for k in np.unique(traj.interval):
+        joints = cond.singular_joints(laws[k])
+        if not joints:
+            continue
+        rows = np.flatnonzero(traj.interval == k)
+        fun = cond.singular_functions(problem, laws[k])
+        for j in joints:
+            scale = np.max(np.abs(traj.W_tilde[:, j])) or 1.0
+            switching = max(switching, float(np.max(np.abs(traj.W_tilde[rows, j]))) / scale)
+        gains = np.array(fun.map(len(rows))(traj.y[rows].T)[2]).reshape(len(joints), len(rows), len(joints))
+        for gain in gains.transpose(1, 0, 2):
+            kelley = min(kelley, float(np.min(np.linalg.eigvalsh(-0.5 * (gain + gain.T)))))
+    return {} if not np.isfinite(kelley) else {"singular_switching": switching, "legendre_clebsch_min": kelley}
+
+
 def bound_excess(problem: Problem, traj: Trajectory) -> tuple[float, str]:
     """Largest relative excess over the bounds of u, qd, q (eqs. 9-11) along the dense
     trajectory, and where it occurs."""
@@ -102,6 +125,9 @@ def failed_checks(problem: Problem, ver: dict, traj: Trajectory) -> list[str]:
         out.append(f"eta < 0 on a constrained arc (min {ver['eta_min']:.3g})")
     if ver["nu_min"] < tol["nu_min"]:
         out.append(f"a jump parameter nu < 0 ({ver['nu_min']:.3g})")
+    if ver.get("legendre_clebsch_min", 1.0) <= tol["legendre_clebsch_min"]:
+        out.append(f"the generalized Legendre-Clebsch condition fails on a singular arc "
+                   f"(min eigenvalue {ver['legendre_clebsch_min']:.3g})")
     if ver["bound_violation"] > tol["bound_violation"]:
         out.append(bound_excess(problem, traj)[1])
     return out
@@ -133,10 +159,12 @@ def verify(problem: Problem, layout: Layout, z: np.ndarray, traj: Trajectory) ->
         jumps = control_jumps(problem, traj)
         out["stationarity"] = _stationarity(traj, kinds)
         out["control_jump"] = float(np.max(jumps, initial=0.0))
+    out.update(singular_checks(problem, traj, laws))
     tol = VERIFICATION_TOLERANCES
     out["passed"] = bool(
         all(out[k] <= tol[k] for k in ("hamiltonian_relative_deviation",) + _MAX_CHECKS if k in out)
         and out["eta_min"] >= tol["eta_min"] and out["nu_min"] >= tol["nu_min"]
+        and out.get("legendre_clebsch_min", 1.0) > tol["legendre_clebsch_min"]
     )
     return out
 

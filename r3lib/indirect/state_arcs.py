@@ -1,0 +1,64 @@
+"""Arcs of the state equations alone (the adjoint-free cross-check, :mod:`r3lib.indirect.cross_check`).
+
+On an arc whose joints follow bang or boundary controls (eqs. 24, 17-19) the
+controls do not need the adjoints: u_j = +-u_max, or the boundary control that
+keeps a state constraint active.  The state equations (eqs. 12-13) and the two
+integrals then form an ODE in z = (x, int sum u^2, int sum (qd u)^2).
+"""
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass
+
+import casadi as ca
+
+from ..problem import Problem
+from . import conditions as cond
+
+
+def state_controls(problem: Problem, law, x):
+    """Controls that do not need adjoints: bang and boundary controls only (cross-check)."""
+    law = cond.check_law(law)
+    if any(cond.law_kind(e) in ("stationary", "singular") for e in law):
+        raise ValueError(f"law {law} has a stationary or singular control, which needs the adjoints")
+    a, b = cond.split_dynamics(problem.load)(x)
+    u_sym = ca.SX.sym("u", 3)
+    qdd = a + ca.mtimes(b, u_sym)
+    fixed = {i: cond.law_side(e) * problem.umax for i, e in enumerate(law) if cond.law_kind(e) == "bang"}
+    active = [i for i in range(3) if i not in fixed]
+    u_vec = ca.vertcat(*[fixed.get(i, u_sym[i]) for i in range(3)])
+    if not active:
+        return u_vec
+    z = ca.vertcat(*[u_sym[i] for i in active])
+    r = ca.vertcat(*[qdd[i] - cond.constraint_target_qdd(cond.law_kind(law[i]), x[i], x[3 + i]) for i in active])
+    r = ca.substitute(r, u_sym, u_vec)
+    z_sol = -ca.solve(ca.jacobian(r, z), ca.substitute(r, z, ca.DM.zeros(z.shape)))
+    return ca.substitute(u_vec, z, z_sol)
+
+
+@dataclass(frozen=True)
+class StateArcFunctions:
+    """Adjoint-free arc: z = (x[6], int sum u^2, int sum (qd u)^2), ``rhs(z)``, ``controls(z) -> u``."""
+
+    law: tuple[str, str, str]
+    rhs: ca.Function
+    controls: ca.Function
+
+
+@functools.lru_cache(maxsize=None)
+def _state_arc_cached(problem: Problem, law: tuple[str, str, str]) -> StateArcFunctions:
+    z = ca.SX.sym("z", cond.NX + 2)
+    x = z[:cond.NX]
+    u = state_controls(problem, law, x)
+    a, b = cond.split_dynamics(problem.load)(x)
+    zdot = ca.vertcat(x[3:], a + ca.mtimes(b, u), cond.quadratures(x, u))
+    return StateArcFunctions(
+        law=law,
+        rhs=ca.Function("rhs_state", [z], [zdot], ["z"], ["zdot"]),
+        controls=ca.Function("u", [z], [u], ["z"], ["u"]),
+    )
+
+
+def state_arc_functions(problem: Problem, law) -> StateArcFunctions:
+    """Arc functions of the state equations alone, for laws without stationary controls."""
+    return _state_arc_cached(problem, cond.check_law(law))

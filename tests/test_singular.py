@@ -1,0 +1,100 @@
+"""Singular arcs of minimum-time motions (issue 12): the singular control, its order, the
+generalized Legendre-Clebsch condition, the junction conditions and the reader."""
+import casadi as ca
+import numpy as np
+import pytest
+
+from r3lib.errors import StructureError
+from r3lib.indirect import conditions as cond
+from r3lib.indirect import state_arcs
+from r3lib.indirect.bvp import build_residual, make_layout
+from r3lib.indirect.reader import Tolerances, _singular_segments
+from r3lib.indirect.structure import Arc, Structure
+from r3lib.problem import Problem
+
+PAPER = Problem.paper()
+LAWS = [("singular", "bang+", "bang-"), ("singular", "velocity-", "bang-"), ("bang+", "bang-", "singular")]
+
+
+def point(law) -> np.ndarray:
+    """A state/adjoint point (qd on its bound for a velocity-constrained joint)."""
+    rng = np.random.default_rng(7)
+    q = np.array([0.4, -1.6, 0.5]) + 0.3 * rng.standard_normal(3)
+    qd = rng.uniform(-1, 1, 3) * np.array([3.0, 1.5, 5.2])
+    for j, entry in enumerate(law):
+        if cond.law_kind(entry) == "velocity":
+            qd[j] = cond.law_side(entry) * PAPER.qd_max[j]
+    lam = np.r_[0.3 * rng.standard_normal(3), 1e-2 * rng.standard_normal(3)]
+    return np.r_[q, qd, lam, 0.0, 0.0]
+
+
+def flow(law, y0: np.ndarray, h: float) -> np.ndarray:
+    """y(t0 + h) on an arc of ``law`` from y(t0) = y0, h of either sign (CVODES, tight tolerances)."""
+    y = ca.SX.sym("y", cond.NY)
+    ode = np.sign(h) * cond.arc_functions(PAPER, law).rhs(y)
+    f = ca.integrator("F", "cvodes", {"x": y, "ode": ode}, 0.0, abs(h), {"abstol": 1e-14, "reltol": 1e-13})
+    return np.array(f(x0=y0)["xf"]).ravel()
+
+
+def singular_values(law, y) -> tuple[float, float, float]:
+    """(W~_s, phi1, gain) of the first singular joint at y."""
+    return tuple(float(np.array(v).ravel()[0]) for v in cond.singular_functions(PAPER, law)(y))
+
+
+@pytest.mark.parametrize("law", LAWS)
+def test_first_derivative_of_the_switching_function_does_not_contain_u(law):
+    """phi1 = dW~/dt, built with u_s left free, does not change with u_s: the arc is of order 1."""
+    y = ca.SX.sym("y", cond.NY)
+    x, lam = y[:6], y[6:12]
+    u_s = ca.SX.sym("u_s")
+    j = cond.singular_joints(law)
+    u, eta = cond.solve_controls_given(PAPER, law, x, lam, {j[0]: u_s})
+    _, phi1, phi2 = cond.singular_derivatives(PAPER, law, x, lam, u, eta, j)
+    f = ca.Function("f", [y, u_s], [ca.jacobian(phi1, u_s), ca.jacobian(ca.jacobian(phi2, u_s), u_s)])
+    d1, d2 = (float(v) for v in f(point(law), 1.3))
+    assert d1 == pytest.approx(0.0, abs=1e-14) and d2 == pytest.approx(0.0, abs=1e-14)  # phi2 affine in u_s
+
+
+@pytest.mark.parametrize("law", LAWS)
+def test_the_singular_control_keeps_the_switching_function_constant(law):
+    """Along the singular law's flow dW~/dt = phi1 and d(phi1)/dt = phi2 = 0 (central differences)."""
+    y0, h = point(law), 1e-4
+    ahead, behind = flow(law, y0, h), flow(law, y0, -h)
+    _, phi1, gain = singular_values(law, y0)
+    np.testing.assert_allclose((singular_values(law, ahead)[0] - singular_values(law, behind)[0]) / (2 * h),
+                               phi1, rtol=1e-6)
+    slope = (singular_values(law, ahead)[1] - singular_values(law, behind)[1]) / (2 * h)
+    assert abs(slope) < 1e-6 * abs(gain) * PAPER.umax  # |phi2| would be about |gain| u_max off the singular law
+
+
+def test_singular_laws_need_minimum_time():
+    with pytest.raises(ValueError, match="minimum-time"):
+        cond.arc_functions(Problem.paper("energy", tf=0.53), ("singular", "bang+", "bang-"))
+    with pytest.raises(ValueError, match="adjoints"):
+        state_arcs.state_arc_functions(PAPER, ("singular", "bang+", "bang-"))
+
+
+def test_a_singular_arc_adds_two_conditions_at_its_entry_and_none_at_its_exit():
+    """bang+ -> singular -> bang- of u1: the BVP stays square (two times, two conditions)."""
+    tf = 0.5
+    arcs = [Arc("control-bound", 1, 0, 0.1, 1), Arc("singular", 1, 0.1, 0.2, 0), Arc("control-bound", 1, 0.2, tf, -1),
+            Arc("control-bound", 2, 0, 0.25, -1), Arc("control-bound", 2, 0.25, tf, 1),
+            Arc("control-bound", 3, 0, 0.3, 1), Arc("control-bound", 3, 0.3, tf, -1)]
+    structure = Structure(tuple(arcs), tf)
+    assert [e.kind for e in structure.events] == ["singular-entry", "singular-exit", "switch", "switch"]
+    layout = make_layout(PAPER, structure, nodes=8)
+    assert build_residual(PAPER, layout).size1_out(0) == layout.size
+
+
+def test_reader_reads_runs_inside_the_bounds_as_singular_arcs():
+    """Two or more unsaturated grid points are a singular arc, bridged across one saturated point;
+    a single one is a bang-bang switch."""
+    t = np.linspace(0, 1.0, 13)
+    sat = np.array([1, 1, 0, 0, 1, 0, 0, 1, 1, 0, -1, -1, -1])
+    arcs = _singular_segments(t, sat, 0, 12, 1.0, 1)
+    assert [(a.kind, a.side) for a in arcs] == [("control-bound", 1), ("singular", 0), ("control-bound", 1),
+                                                ("control-bound", -1)]
+    assert arcs[1].start == t[2] and arcs[1].end == t[7] and arcs[3].start == t[9]  # the first point off +u_max
+    with pytest.raises(StructureError, match="start or end"):
+        _singular_segments(t, np.r_[0, 0, sat[2:]], 0, 12, 1.0, 1)
+    assert Tolerances(singular=True).singular and not Tolerances().singular
