@@ -48,6 +48,9 @@ class Problem:
     load : point load at the tip [kg], 0 to 15.
     umax : control bound |u_i| <= umax [V] (eq. 9).
     angle_limits, velocity_limits : whether eqs. 10 and 11 are imposed.
+    vmax : the velocity bounds of eq. 11 [rad/s], one per joint; None (default) for the
+        robot's own (``QD_MAX`` of the body data).  A parameter, so that the sensitivity of an
+        optimum to the bounds can be checked by finite differences (issue 13).
     """
 
     q0: tuple[float, float, float] = PAPER_Q0
@@ -58,6 +61,7 @@ class Problem:
     umax: float = rb.U_MAX
     angle_limits: bool = True
     velocity_limits: bool = True
+    vmax: tuple[float, float, float] | None = None
     robot: Robot = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
@@ -72,6 +76,7 @@ class Problem:
         if not (np.isfinite(self.umax) and self.umax > 0):
             raise ValueError(f"umax = {self.umax!r} V must be a positive number")
         object.__setattr__(self, "umax", float(self.umax))
+        self._check_vmax()
         object.__setattr__(self, "robot", Robot(self.load))  # checks the load range
         object.__setattr__(self, "load", self.robot.load)
         self._check_boundary_values()
@@ -89,6 +94,14 @@ class Problem:
         if not (np.isfinite(self.tf) and self.tf > 0):
             raise ValueError(f"tf = {self.tf!r} s must be a positive number")
         object.__setattr__(self, "tf", float(self.tf))
+
+    def _check_vmax(self) -> None:
+        if self.vmax is None:
+            return
+        vmax = _as_vector("vmax", self.vmax)
+        if min(vmax) <= 0:
+            raise ValueError(f"vmax = {vmax} rad/s: every velocity bound must be positive")
+        object.__setattr__(self, "vmax", vmax)
 
     def _check_boundary_values(self) -> None:
         if not self.angle_limits:
@@ -133,14 +146,16 @@ class Problem:
     @property
     def qd_max(self) -> np.ndarray | None:
         """Velocity bounds of eq. 11, or None when they are off."""
-        return np.array(rb.QD_MAX) if self.velocity_limits else None
+        if not self.velocity_limits:
+            return None
+        return np.array(rb.QD_MAX if self.vmax is None else self.vmax)
 
     def describe(self) -> str:
         bounds = [f"|u| <= {self.umax:g} V"]
         if self.angle_limits:
             bounds.append("angle bounds")
         if self.velocity_limits:
-            bounds.append("velocity bounds")
+            bounds.append("velocity bounds" if self.vmax is None else f"velocity bounds {self.vmax} rad/s")
         tf = "free tf" if self.tf is None else f"tf = {self.tf:g} s"
         return (
             f"{self.objective} ({tf}), q0 = {self.q0}, qf = {self.qf}, load {self.load:g} kg, "
