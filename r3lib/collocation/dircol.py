@@ -72,6 +72,7 @@ class CollocationSolution:
     costate_mid: np.ndarray  # (N-1, 7) adjoint estimates at the midpoints
     bound_multipliers: dict  # 'q', 'qd', 'u' -> (N, 3) IPOPT lam_x of the box bounds (signed)
     stats: NLPStats
+    load_multiplier: float | None = None  # CasADi's lam_p of the load parameter: -(d objective / d load)
 
     @cached_property
     def xdot(self) -> np.ndarray:
@@ -266,6 +267,7 @@ def _solution(problem: Problem, tr: Transcription, raw: RawSolution, built: bool
         costate_mid=lam_mid,
         bound_multipliers={"q": lam_x[:, :NQ], "qd": lam_x[:, NQ : 2 * NQ], "u": lam_u},
         stats=stats,
+        load_multiplier=None if raw.lam_p is None else float(raw.lam_p[-1]),
     )
 
 

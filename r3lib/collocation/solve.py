@@ -47,6 +47,7 @@ class RawSolution:
     seconds: float
     status: str
     timings: dict
+    lam_p: np.ndarray | None = None  # CasADi's multipliers of the parameters p: -(d objective / d p) at the optimum
 
 
 def solve_transcription(
@@ -92,6 +93,7 @@ def solve_transcription(
         seconds,
         status,
         {k[7:]: float(v) for k, v in stats.items() if k.startswith("t_wall_nlp")},
+        np.array(res["lam_p"]).ravel(),
     )
     _raise_unless_solved(tr, raw, float(np.abs(np.array(res["g"])).max(initial=0.0)))
     return raw
