@@ -3,6 +3,9 @@
 ``export DIR`` and ``check FILE --case NAME`` write the benchmark set and judge
 another solver's trajectory against it (issue 14, :mod:`r3lib.benchmark`).
 
+``sweep`` solves many maneuvers on Dask and keeps one row each in ``DIR/results.csv`` (issue 13,
+:mod:`r3lib.sweep`).
+
 ``solve`` computes one optimal motion of the Manutec r3 and prints a progress
 line per grid to stderr, and a one-line summary to stdout; ``--json FILE``
 (``-`` for stdout) writes the result instead.  Every result says whether it is
@@ -124,6 +127,7 @@ def build_parser() -> argparse.ArgumentParser:
     table3 = sub.add_parser("table3", help="the paper's Table 3: the four motions, ours next to the paper's")
     table3.add_argument("--json", metavar="FILE", default=None, help="write the rows as JSON ('-': stdout)")
     add_benchmark_commands(sub)
+    add_sweep_command(sub)
     return parser
 
 
@@ -246,12 +250,55 @@ def run_check(args: argparse.Namespace) -> int:
     return 0
 
 
+def add_sweep_command(sub) -> None:
+    """``sweep --count N --seed S --out DIR [--objective] [--workers K | --scheduler ADDRESS] [--maneuvers FILE]``."""
+    sweep = sub.add_parser("sweep", help="solve many maneuvers on Dask, one row each in DIR/results.csv")
+    sweep.add_argument("--count", type=int, default=None, help="number of random maneuvers (or the first N of FILE)")
+    sweep.add_argument("--seed", type=int, default=None, help="seed of the random maneuvers")
+    sweep.add_argument("--out", required=True, metavar="DIR", help="directory of results.csv (resumed if present)")
+    sweep.add_argument("--objective", choices=["time", "energy"], default="time",
+                       help="minimum time, or minimum energy at tf = 1.1 t_min")
+    where = sweep.add_mutually_exclusive_group()
+    where.add_argument("--workers", type=int, default=None, help="local worker processes (default: one per core)")
+    where.add_argument("--scheduler", metavar="ADDRESS", default=None,
+                       help="a running Dask scheduler, e.g. tcp://HOST:8786 (workers from 'dask worker')")
+    sweep.add_argument("--maneuvers", metavar="FILE", default=None,
+                       help="CSV with columns q0_1,q0_2,q0_3,qf_1,qf_2,qf_3,load,umax instead of random ones")
+    sweep.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+
+
+def run_sweep_command(args: argparse.Namespace) -> int:
+    """``sweep``: exit 0 when every maneuver has a row (certified, uncertified or failed), 2 for bad
+    input (options, a bad --maneuvers file, a foreign or corrupt results.csv, no scheduler)."""
+    from . import sweep  # imported here: only the sweep needs Dask
+
+    try:
+        if args.maneuvers is not None:
+            maneuvers = sweep.read_maneuvers(args.maneuvers)[: args.count]
+        elif args.count is None or args.seed is None:
+            raise ValueError("sweep needs --count N and --seed S (or --maneuvers FILE)")
+        else:
+            maneuvers = sweep.random_maneuvers(args.count, args.seed)
+        sweep.ResultStore(args.out)  # refuses a foreign or corrupt file before a cluster starts
+        with sweep.dask_client(args.workers, args.scheduler) as client:
+            print(f"sweep: {len(maneuvers)} maneuvers, {args.objective}, Dask scheduler {client.scheduler.address}",
+                  file=sys.stderr, flush=True)
+            report = sweep.run_sweep(client, maneuvers, args.objective, args.out, progress=not args.no_progress)
+    except ValueError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    print(report.summary())
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point; returns the exit status: 0 for a result (certified or not), 1 for a solver
     failure that leaves no result, 2 for bad input (a bound violated by the boundary values, a tf
     below the minimum time, an unknown objective, a load outside 0 to 15 kg, an unwritable --json)."""
     parser = build_parser()
     args = parser.parse_args(_glue_values(list(sys.argv[1:] if argv is None else argv)))
+    if args.command == "sweep":
+        return run_sweep_command(args)
     if args.command in ("export", "check"):
         return run_export(args) if args.command == "export" else run_check(args)
     try:
