@@ -7,6 +7,7 @@
 * :mod:`~r3lib.sweep.run`: the Dask client (local cluster or a scheduler) and the sweep;
 * :mod:`~r3lib.sweep.fd_check`: the sensitivities against finite differences.
 """
+from . import fd_check
 from .maneuvers import INPUT_COLUMNS, Maneuver, random_maneuvers, read_maneuvers, slice_maneuvers, write_maneuvers
 from .row import ENERGY_STRETCH, solve_maneuver
 from .run import SweepReport, dask_client, run_sweep
