@@ -1,0 +1,48 @@
+"""The chapter 7 numbers from sweep rows (issue 13): counts, active bounds, shadow prices, the limiting joint."""
+import math
+
+import pytest
+
+from r3lib.model import QD_MAX
+from r3lib.sweep import figures, study
+
+
+def _row(tf, d, shares, certified=True, load=0.0, status=None):
+    return {"objective": "time", "status": status or ("certified" if certified else "uncertified"),
+            "certified": certified, "tf": tf, "load": load, "dtf_dload": 0.01, "dtf_dumax": -0.02,
+            **{f"dtf_dvmax{j + 1}": d[j] for j in range(3)},
+            **{f"active_share_qd{j + 1}": shares[j] for j in range(3)}}
+
+
+ROWS = [_row(1.0, (-0.1, -0.5, 0.0), (0.2, 0.8, 0.0)), _row(2.0, (-1.0, -0.1, -1e-9), (0.9, 0.1, 0.0), False, 10.0),
+        _row(1.0, (-1e-8, -1e-8, -1e-8), (0.0, 0.0, 0.0), load=5.0), _row(math.nan, (0, 0, 0), (0, 0, 0), status="failed")]
+
+
+def test_counts_and_rows_with_a_result():
+    assert study.counts(ROWS) == {"total": 4, "certified": 2, "uncertified": 1, "failed": 1, "lost": 0}
+    assert len(study.with_result(ROWS)) == 3
+
+
+def test_limiting_joint_by_elasticity():
+    rows = study.with_result(ROWS)
+    # elasticities: row 1 (0.3, 0.75, 0), row 2 (1.5, 0.075, ~0), row 3 all below LIMITING_ELASTICITY
+    assert study.limiting_joints(rows) == ["joint 2", "joint 1", "none"]
+
+
+def test_shadow_price_is_the_first_order_change_of_the_mean_tf():
+    rows = study.with_result(ROWS)
+    expected = 100 * 0.1 * QD_MAX[1] * (-0.5 - 0.1 - 1e-8) / 3 / (4.0 / 3)
+    assert study.shadow_prices(rows)["vmax2"] == pytest.approx(expected, rel=1e-12)
+
+
+def test_active_summary():
+    a = study.active_summary(study.with_result(ROWS))
+    assert a[1]["maneuvers with the bound active"] == pytest.approx(2 / 3)
+    assert a[0]["active over most of the motion"] == pytest.approx(1 / 3)
+    assert a[2]["mean share where active"] == 0.0
+
+
+def test_figures_draw_certified_and_uncertified():
+    rows = study.with_result(ROWS)
+    for draw in (figures.active_figure, figures.tf_figure, figures.load_figure, figures.elasticity_figure):
+        assert draw(rows).axes
