@@ -8,5 +8,6 @@ chapters:
   - file: book/04_switching_structure
   - file: book/05_shooting
   - file: book/06_objectives
+  - file: book/07_design_study
   - file: book/appendix_benchmark
   - file: book/bibliography
