@@ -46,3 +46,16 @@ def test_figures_draw_certified_and_uncertified():
     rows = study.with_result(ROWS)
     for draw in (figures.active_figure, figures.tf_figure, figures.load_figure, figures.elasticity_figure):
         assert draw(rows).axes
+
+
+def test_structure_text_has_a_code_for_every_arc_kind():
+    """A new kind of arc (e.g. singular, issue 12) must not make a sweep row fail."""
+    from r3lib.indirect.structure import ARC_KINDS
+    from r3lib.sweep.row import structure_text
+    from r3lib.indirect import Arc, Structure
+
+    arcs = [Arc("control-bound", 1, 0, 0.1, 1), Arc("singular", 1, 0.1, 0.2, 0), Arc("control-bound", 1, 0.2, 0.5, -1),
+            Arc("control-bound", 2, 0, 0.5, 1), Arc("control-bound", 3, 0, 0.5, -1)]
+    assert structure_text(Structure(tuple(arcs), 0.5)) == "1: b+ s b- | 2: b+ | 3: b-"
+    from r3lib.sweep import row
+    assert set(row._ARC_CODES) == set(ARC_KINDS)

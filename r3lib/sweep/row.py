@@ -42,12 +42,13 @@ ACTIVE_TOL = 1e-5
 """|qd_j| within this of its bound [rad/s] counts as on the bound, in a collocation solution
 (IPOPT leaves active variables about 1e-7 inside; :func:`~r3lib.collocation.active_velocity_bounds`)."""
 
-_ARC_CODES = {"control-bound": "b", "velocity-bound": "v", "angle-bound": "a", "free": "f", "clipped": "c"}
+_ARC_CODES = {"control-bound": "b", "velocity-bound": "v", "angle-bound": "a", "free": "f", "clipped": "c",
+              "singular": "s"}
 
 
 def structure_text(structure: Structure) -> str:
     """The switching structure in one short text, per joint the arcs in time order:
-    b bang (u on its bound), v velocity bound, a angle bound, f free, c clipped, with the side
+    b bang (u on its bound), v velocity bound, a angle bound, f free, c clipped, s singular, with the side
     (+ or -); a touch point of a velocity bound as ``t+`` / ``t-`` after its arc.
     E.g. ``1: b- v+ b+ | 2: b- v- b+ b- | 3: b+ v+ b- b+``."""
     parts = []
