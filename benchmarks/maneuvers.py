@@ -70,7 +70,7 @@ def classify(certified: bool, reason: str | None) -> str:
     if certified:
         return "certified"
     attempts = (reason or "").split("; ")
-    singular = [a for a in attempts if "(singular arcs)" in a]
+    singular = [a for a in attempts if "singular arcs" in a.split(":")[0]]
     if singular:
         word = next((label for label, phrase in SINGULAR_REASONS if phrase in singular[-1]), singular[-1][:60])
         return "singular arc tried: " + word

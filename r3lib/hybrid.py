@@ -170,9 +170,17 @@ READER_TOLERANCES = (Tolerances(), BRIDGING_TOLERANCES)
 """The structure hypotheses tried on every mesh, in order: the default reader, then the one that
 bridges Remark 4's oscillations of qd on a velocity-bound arc."""
 
-SINGULAR_TOLERANCES = tuple(replace(tol, singular=True) for tol in READER_TOLERANCES)
-"""Hypotheses tried next on a mesh where a minimum-time control lies between its bounds: the same
-readers, with such runs read as singular arcs."""
+SINGULAR_CONTROL_TOLERANCE = 1e-2
+"""Relative distance to u_max that the first singular hypothesis counts as saturated.  Where a
+joint barely affects tf its switching function is small (1e-4 of the others') and IPOPT's
+barrier keeps its bang control about mu / |W| inside the bound (0.3 % on 321 points), which the
+default 1e-3 reads as a singular arc."""
+
+SINGULAR_TOLERANCES = tuple(replace(tol, singular=True, control=c) for tol in READER_TOLERANCES
+                            for c in (SINGULAR_CONTROL_TOLERANCE, tol.control))
+"""Hypotheses tried on the last mesh where a minimum-time control lies between its bounds: the
+readers of :data:`READER_TOLERANCES` with such runs read as singular arcs, bang arcs first read
+with :data:`SINGULAR_CONTROL_TOLERANCE`, then with the default."""
 
 SINGULAR_NODES = 40
 """Shooting nodes for a structure with singular arcs (the singular control varies fast near its
@@ -238,8 +246,9 @@ class Outcome:
 
 def _reader_label(tol: Tolerances) -> str:
     """How an attempt names its reader: '', ' (bridging reader)', ' (singular arcs)', ..."""
-    words = (["bridging reader"] if replace(tol, singular=False) != Tolerances() else []) + \
-        (["singular arcs"] if tol.singular else [])
+    words = (["bridging reader"] if replace(tol, singular=False, control=Tolerances().control) != Tolerances()
+             else []) + (["singular arcs"] if tol.singular else []) + \
+        ([f"saturated within {tol.control:g}"] if tol.control != Tolerances().control else [])
     return f" ({', '.join(words)})" if words else ""
 
 

@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1] / "r3lib"
-LAYERS = ["version", "errors", "codecache", "paper", "tables", "footer", "report", "model", "problem", "collocation", "indirect", "hybrid", "studies", "benchmark",
+LAYERS = ["version", "errors", "quiet", "codecache", "paper", "tables", "footer", "report", "model", "problem", "collocation", "indirect", "hybrid", "studies", "benchmark",
           "plots", "sweep", "cli", "__main__"]
 """The layers from the bottom up: a module may import only from its own layer or from lower ones."""
 

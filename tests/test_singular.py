@@ -91,10 +91,60 @@ def test_reader_reads_runs_inside_the_bounds_as_singular_arcs():
     a single one is a bang-bang switch."""
     t = np.linspace(0, 1.0, 13)
     sat = np.array([1, 1, 0, 0, 1, 0, 0, 1, 1, 0, -1, -1, -1])
-    arcs = _singular_segments(t, sat, 0, 12, 1.0, 1)
+    arcs = _singular_segments(t, sat, 0, 12, 1.0, 1, 12)
     assert [(a.kind, a.side) for a in arcs] == [("control-bound", 1), ("singular", 0), ("control-bound", 1),
                                                 ("control-bound", -1)]
     assert arcs[1].start == t[2] and arcs[1].end == t[7] and arcs[3].start == t[9]  # the first point off +u_max
     with pytest.raises(StructureError, match="start or end"):
-        _singular_segments(t, np.r_[0, 0, sat[2:]], 0, 12, 1.0, 1)
+        _singular_segments(t, np.r_[0, 0, sat[2:]], 0, 12, 1.0, 1, 12)
+    after_a_bound = _singular_segments(t, np.r_[0, 0, sat[2:]], 1, 12, 1.0, 1, 12)  # a part after a velocity arc
+    assert after_a_bound[0].kind == "singular" and after_a_bound[0].start == t[1]
     assert Tolerances(singular=True).singular and not Tolerances().singular
+
+
+def test_velocity_bound_junctions_with_a_singular_arc_keep_the_bvp_square():
+    """qd2 leaves its bound into a singular arc of u2 (eta = dW~/dt = 0), and u3 ends a singular arc
+    on a velocity bound (tangency only)."""
+    tf = 0.5
+    arcs = [Arc("control-bound", 1, 0, 0.2, 1), Arc("control-bound", 1, 0.2, tf, -1),
+            Arc("control-bound", 2, 0, 0.1, -1), Arc("velocity-bound", 2, 0.1, 0.25, -1),
+            Arc("singular", 2, 0.25, 0.3, 0), Arc("control-bound", 2, 0.3, tf, 1),
+            Arc("control-bound", 3, 0, 0.05, 1), Arc("singular", 3, 0.05, 0.15, 0),
+            Arc("velocity-bound", 3, 0.15, 0.35, 1), Arc("control-bound", 3, 0.35, tf, -1)]
+    structure = Structure(tuple(arcs), tf)
+    layout = make_layout(PAPER, structure, nodes=12)
+    assert build_residual(PAPER, layout).size1_out(0) == layout.size
+
+
+def test_singular_arc_figure_shades_the_singular_arcs():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from r3lib.plots.singular import singular_arc_figure
+
+    tf = 0.5
+    arcs = [Arc("control-bound", 1, 0, 0.1, 1), Arc("singular", 1, 0.1, 0.2, 0), Arc("control-bound", 1, 0.2, tf, -1),
+            Arc("control-bound", 2, 0, 0.25, -1), Arc("control-bound", 2, 0.25, tf, 1),
+            Arc("control-bound", 3, 0, 0.3, 1), Arc("control-bound", 3, 0.3, tf, -1)]
+    t = np.linspace(0, tf, 50)
+    u, w = np.ones((50, 3)), np.ones((50, 3)) * 1e-3
+    fig = singular_arc_figure(t[::5], u[::5], t, u, w, Structure(tuple(arcs), tf), PAPER.umax)
+    spans = [p for ax in fig.axes for p in ax.patches if p.get_gid() == "singular"]
+    assert len(spans) == 2  # the one singular arc, above (u1) and below (|W~1|)
+    assert all(p in fig.axes[0].patches + fig.axes[3].patches for p in spans)
+    assert sum(line.get_gid() == "shooting" for ax in fig.axes for line in ax.lines) == 3
+
+
+def test_a_failed_integration_prints_nothing(capfd):
+    """CasADi prints the inputs of an integrator that fails inside an MX function; Newton's
+    evaluations silence it (stdout carries the CLI's JSON)."""
+    from r3lib.indirect.newton import safe_eval
+
+    x, p = ca.SX.sym("x"), ca.SX.sym("p")
+    f = ca.integrator("seg", "cvodes", {"x": x, "p": p, "ode": ca.sqrt(x - 1)}, 0, 1.0,
+                      {"disable_internal_warnings": True, "show_eval_warnings": False})
+    z = ca.MX.sym("z")
+    fun = ca.Function("F", [z], [f(x0=z, p=1)["xf"]])
+    assert safe_eval(fun, np.array([0.5])) is None
+    out, err = capfd.readouterr()
+    assert out == "" and err == ""

@@ -15,7 +15,8 @@ import casadi as ca
 import numpy as np
 
 from ..errors import ConvergenceError
-from .transcription import Transcription, quiet_c_stdout
+from ..quiet import quiet_c_stdout
+from .transcription import Transcription
 
 SUCCESS = ("Solve_Succeeded",)
 """IPOPT return statuses accepted as a solution."""

@@ -29,15 +29,13 @@ caller may pass these two interval functions compiled to C
 from __future__ import annotations
 
 import contextlib
-import ctypes
-import io
-import os
-import sys
 import time
 from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
+
+from ..quiet import quiet_c_stdout
 
 
 # --------------------------------------------------------------------------
@@ -365,19 +363,3 @@ def refined_grid(tau, where, width: int = 2) -> np.ndarray:
         split.update(range(max(k - width, 0), min(k + width, len(tau) - 2) + 1))
     mids = [(tau[k] + tau[k + 1]) / 2 for k in sorted(split)]
     return np.unique(np.concatenate([tau, mids]))
-
-
-@contextlib.contextmanager
-def quiet_c_stdout():
-    """Silence stdout meanwhile, at the C level and in Python (qpOASES prints its licence banner;
-    under IPython CasADi forwards C++ output to ``sys.stdout``)."""
-    sys.stdout.flush()
-    saved = os.dup(1)
-    try:
-        with open(os.devnull, "w") as null, contextlib.redirect_stdout(io.StringIO()):
-            os.dup2(null.fileno(), 1)
-            yield
-    finally:
-        ctypes.CDLL(None).fflush(None)  # C stdio buffers still hold the banner when stdout is a pipe
-        os.dup2(saved, 1)
-        os.close(saved)

@@ -46,7 +46,7 @@ class CvodesOptions:
         """The option dict of ``casadi.integrator``."""
         method = {} if self.stiff else {"linear_multistep_method": "adams", "nonlinear_solver_iteration": "functional"}
         return {"reltol": self.rtol, "abstol": self.atol, "max_num_steps": self.max_num_steps,
-                "disable_internal_warnings": True, **method}
+                "disable_internal_warnings": True, "show_eval_warnings": False, **method}
 
 
 @functools.lru_cache(maxsize=None)

@@ -13,6 +13,8 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from ..quiet import quiet_c_stdout
+
 from ..errors import ConvergenceError
 
 
@@ -47,8 +49,11 @@ class NewtonRecord:
 
 
 def safe_eval(fun: ca.Function, z: np.ndarray) -> np.ndarray | None:
+    """fun(z), or None where the evaluation fails (an integration that does not finish) or is
+    not finite; what CasADi prints about a failed integration is silenced."""
     try:
-        out = np.array(fun(z)).ravel()
+        with quiet_c_stdout(stderr=True):
+            out = np.array(fun(z)).ravel()
     except RuntimeError:
         return None
     return out if np.all(np.isfinite(out)) else None
@@ -85,7 +90,12 @@ def damped_newton(residual: ca.Function, z0: np.ndarray, floors: np.ndarray,
         if f is None:
             raise ConvergenceError("the residual cannot be evaluated at the initial guess (integration failed)",
                                    {"history": history})
-        j = np.array(jac(z, f))
+        try:
+            with quiet_c_stdout(stderr=True):
+                j = np.array(jac(z, f))
+        except RuntimeError as err:
+            raise ConvergenceError(f"the Jacobian cannot be evaluated in iteration {it} (integration failed)",
+                                   {"history": history}) from err
         dz = -np.linalg.solve(j, f)  # LAPACK's LU; importing scipy.linalg would cost 0.1-0.2 s per process
         scale = np.maximum(np.abs(z), floors)
         norm = float(np.max(np.abs(dz) / scale))

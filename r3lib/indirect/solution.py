@@ -133,9 +133,33 @@ def shoot(problem: Problem, structure: Structure, guess, nodes: int = 15,
     z0 = np.asarray(guess, dtype=float) if isinstance(guess, np.ndarray) else initial_guess(problem, layout, guess)
     if z0.shape != (layout.size,):
         raise ValueError(f"guess z must have {layout.size} entries for this layout, got {z0.shape}")
+    check_singular_order(problem, layout, z0)
     z, history = damped_newton(residual, z0, layout.floors(), options, positive_lengths(layout.lengths))
     seconds = time.perf_counter() - start
     return _finish(problem, layout, z, history, seconds, check, cvodes)
+
+
+SINGULAR_GAIN_FLOOR = 1e-12
+"""|d(phi2)/du_j| below this at the start of a singular segment: u_j does not appear in
+d^2 W~_j/dt^2 there (it is 1e-2 on the order 1 arcs met, 1e-17 where it cancels)."""
+
+
+def check_singular_order(problem: Problem, layout: Layout, z: np.ndarray) -> None:
+    """Refuse a singular arc whose control does not appear in the second derivative of its
+    switching function at the start of a segment (a singular arc of higher order, or W~_j zero
+    for another reason), naming it: its control cannot be computed from phi2 = 0."""
+    for s, seg in enumerate(layout.segments):
+        joints = cond.singular_joints(seg.law)
+        if not joints:
+            continue
+        y = np.r_[problem.x0[: cond.NX], z[:6]] if s == 0 else z[layout.node(s)]
+        gain = np.atleast_2d(np.array(cond.singular_functions(problem, seg.law)(np.r_[y, 0.0, 0.0])[2]))
+        smallest = float(np.min(np.abs(np.linalg.eigvals(gain))))
+        if not smallest >= SINGULAR_GAIN_FLOOR:
+            names = ", ".join(f"u{j + 1}" for j in joints)
+            raise StructureError(f"on the singular arc of {names} under {seg.law} the control does not appear in "
+                                 f"d2W~/dt2 (|d(phi2)/du| = {smallest:.1e}): a singular arc of higher order, "
+                                 "not implemented")
 
 
 def _finish(problem: Problem, layout: Layout, z: np.ndarray, history: list[NewtonRecord], seconds: float,

@@ -22,6 +22,8 @@ ARC_STYLE = {
     ("angle-bound", 1): ("tab:purple", r"$q_i = +q_{i,max}$"),
     ("angle-bound", -1): ("tab:pink", r"$q_i = -q_{i,max}$"),
     ("free", 0): ("0.8", r"$|u_i| < u_{max}$"),
+    ("clipped", 0): ("0.6", "clip law"),
+    ("singular", 0): ("tab:green", r"singular $u_i$"),
 }
 """Colour and legend label of each kind of arc (kind, side) in Fig. 4."""
 

@@ -1,0 +1,45 @@
+"""The figure of a minimum-time motion with singular arcs (issue 12, book chapter 5).
+
+:func:`singular_arc_figure` draws, per joint, the collocation's control at its
+grid points against the shooting solution's control, with the singular arcs
+shaded, and below them |W~_j| on a log scale: zero on a singular arc, and for a
+joint that barely affects tf small everywhere.  Lines carry a ``gid``
+(``"collocation"``, ``"shooting"``, ``"switching"``) and the shaded spans
+``"singular"``, so that tests can find them.
+"""
+from __future__ import annotations
+
+import numpy as np
+from matplotlib.figure import Figure
+
+from ..indirect import Structure
+from .shooting import ARC_COLORS
+
+W_FLOOR = 1e-16
+"""|W~| below this is drawn at this value (the log scale has no zero)."""
+
+
+def singular_arc_figure(colloc_t: np.ndarray, colloc_u: np.ndarray, t: np.ndarray, u: np.ndarray,
+                        w_tilde: np.ndarray, structure: Structure, umax: float) -> Figure:
+    """Controls (collocation dots, shooting lines) and |W~_j| of the three joints, singular arcs shaded.
+
+    ``colloc_t``, ``colloc_u``: (N,), (N, 3) grid of the collocation; ``t``, ``u``, ``w_tilde``:
+    (M,), (M, 3), (M, 3) dense shooting output; ``structure``: the certified structure."""
+    fig = Figure(figsize=(10, 5.6), layout="constrained")
+    axes = fig.subplots(2, 3, sharex=True)
+    for j in range(3):
+        top, bottom = axes[0, j], axes[1, j]
+        for arc in structure.joint_arcs(j + 1):
+            if arc.kind == "singular":
+                for ax in (top, bottom):
+                    ax.axvspan(arc.start, arc.end, color=ARC_COLORS[("singular", 0)], alpha=0.2, gid="singular")
+        top.plot(colloc_t, colloc_u[:, j], ".", ms=3, color="0.5", label="collocation", gid="collocation")
+        top.plot(t, u[:, j], "-", lw=1.2, color="k", label="shooting", gid="shooting")
+        top.set_ylim(-1.15 * umax, 1.15 * umax)
+        top.set_title(f"$u_{j + 1}$ [V]")
+        bottom.semilogy(t, np.maximum(np.abs(w_tilde[:, j]), W_FLOOR), "-", lw=1.0, color="tab:purple",
+                        gid="switching")
+        bottom.set_title(rf"$|\tilde W_{j + 1}|$")
+        bottom.set_xlabel("t [s]")
+    axes[0, 0].legend(loc="lower left", fontsize=8)
+    return fig
