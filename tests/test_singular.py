@@ -148,3 +148,16 @@ def test_a_failed_integration_prints_nothing(capfd):
     assert safe_eval(fun, np.array([0.5])) is None
     out, err = capfd.readouterr()
     assert out == "" and err == ""
+
+
+def test_a_switch_at_the_final_grid_point_starts_in_the_last_interval():
+    """Both readers: a control that leaves its bound at the last grid point switches inside the last
+    grid interval (a zero-length arc at tf was a ValueError that the CLI took for bad input)."""
+    from r3lib.indirect.reader import _bang_segments
+
+    t = np.linspace(0, 1.0, 9)
+    bang = _bang_segments(t, np.array([1, 1, 1, 1, 1, 1, 1, 1, -1]), 0, 8, 1.0, 1)
+    assert [(a.side, a.start) for a in bang] == [(1, 0.0), (-1, 0.9375)]
+    singular = _singular_segments(t, np.array([1, 1, 1, 1, 1, 1, 0, 0, -1]), 0, 8, 1.0, 1, 8)
+    assert [a.kind for a in singular] == ["control-bound", "singular", "control-bound"]
+    assert singular[-1].start == 0.9375 and singular[1].start == t[6]

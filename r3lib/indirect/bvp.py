@@ -14,7 +14,9 @@ From a :class:`~r3lib.indirect.structure.Structure` the necessary conditions of
 
 Junctions for minimum time (H linear in u): tangency and W~_i = 0 at an entry,
 eta_i = 0 at an exit, W~_j = 0 at a bang-bang switch, W~_j = dW~_j/dt = 0 at the
-entry of a singular arc and nothing at its exit (two conditions for two times).  For energy and power (H
+entry of a singular arc and nothing at its exit (two conditions for two times); a velocity
+bound entered from a singular arc needs tangency only, one left into a singular arc
+eta_i = dW~_i/dt = 0.  For energy and power (H
 strictly convex in u, a regular Hamiltonian) the control is continuous at every
 junction, u_j(t+) = u_j(t-), plus tangency at an entry
 (:func:`~r3lib.indirect.conditions.control_continuity`).  The control laws plug
@@ -117,10 +119,10 @@ def check_supported(problem: Problem, structure: Structure) -> None:
             )
         if e.kind in ("entry", "exit") and not cond.regular_hamiltonian(problem.objective):
             other = e.before if e.kind == "entry" else e.after
-            if other.kind != "control-bound":
+            if other.kind not in ("control-bound", "singular"):
                 raise StructureError(
                     f"the {e.kind} of joint {e.joint} at t = {e.time:.4g} joins a {other.kind} arc: "
-                    "in a minimum-time structure only junctions of velocity bounds with bang arcs are implemented"
+                    "in a minimum-time structure only junctions of velocity bounds with bang and singular arcs are implemented"
                 )
         if e.kind == "switch" and problem.objective == "time" and "free" in (e.before.kind, e.after.kind):
             raise StructureError(f"a free (stationary) arc in a minimum-time structure at t = {e.time:.4g}")
@@ -210,9 +212,14 @@ def _junction_residuals(problem: Problem, event: Event, law_before: tuple, law_a
         return [phi0[k], phi1[k]]
     if event.kind == "singular-exit":
         return []
+    if event.kind == "entry" and event.before.kind == "singular":  # W~_j = 0 already holds on the singular arc
+        return tangency
     af = cond.arc_functions(problem, law_before)
     if event.kind == "exit":
         _, eta = af.controls(y_minus)
+        if event.after.kind == "singular":  # W~_j = 0 by continuity; dW~_j/dt = 0 starts the singular arc
+            _, phi1, _ = cond.singular_functions(problem, law_after)(y_plus)
+            return [eta[j], phi1[cond.singular_joints(law_after).index(j)]]
         return [eta[j]]
     _, w_tilde = af.switching(y_minus)
     return tangency + [w_tilde[j]]

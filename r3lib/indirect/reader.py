@@ -116,7 +116,7 @@ def _control_segments(t, u, umax, lo, hi, t_end, tol: Tolerances, joint: int, ob
     sat = np.where(np.abs(u) >= umax * (1 - tol.control), np.sign(u), 0).astype(int)
     if objective == "time":
         if tol.singular:
-            return _singular_segments(t, sat, lo, hi, t_end, joint)
+            return _singular_segments(t, sat, lo, hi, t_end, joint, len(t) - 1)
         return _bang_segments(t, sat, lo, hi, t_end, joint)
     return _saturation_segments(t, sat, lo, hi, t_end, joint)
 
@@ -148,7 +148,20 @@ def _bang_segments(t, sat, lo, hi, t_end, joint) -> list[Arc]:
     if clusters:
         raise StructureError(f"u{joint} switches twice within two grid intervals near t = {clusters[1]:.4g}: "
                              "a cluster of switches", clusters)
-    arcs.append(Arc("control-bound", joint, start, t_end, side))
+    return _ending_inside(arcs, "control-bound", joint, start, t_end, side, t)
+
+
+def _ending_inside(arcs: list[Arc], kind: str, joint: int, start: float, t_end: float, side: int, t) -> list[Arc]:
+    """``arcs`` and the last one [start, t_end]; where that has no length (a switch at the final grid
+    point), it starts in the middle of the last grid interval instead."""
+    if start >= t_end:
+        start = 0.5 * (t[-2] + t[-1])
+        last = arcs.pop()
+        if last.start >= start:
+            raise StructureError(f"u{joint} switches twice in the last grid interval: a cluster of switches",
+                                 (t[-2], t[-1]))
+        arcs.append(Arc(last.kind, last.joint, last.start, start, last.side))
+    arcs.append(Arc(kind, joint, start, t_end, side))
     return arcs
 
 
@@ -156,13 +169,14 @@ SINGULAR = 2
 """Label of a grid point on a singular arc in :func:`_singular_segments`."""
 
 
-def _singular_segments(t, sat, lo, hi, t_end, joint) -> list[Arc]:
+def _singular_segments(t, sat, lo, hi, t_end, joint, last: int) -> list[Arc]:
     """Bang and singular arcs of a time optimal control at grid points lo..hi.
 
     Runs of two or more unsaturated grid points are singular arcs, joined across single
     saturated points (ringing); a single unsaturated point is a bang-bang switch.  Each arc
-    starts at its first grid point (Table 2's convention).  A singular arc at the start or end
-    of the part (t = 0, tf, or next to a velocity-bound arc) is refused.
+    starts at its first grid point (Table 2's convention).  A singular arc may start or end at a
+    velocity-bound arc (the part starts after grid point 0 or ends before ``last``), but not at
+    t = 0 or tf.
     """
     labels = np.array(sat[lo : hi + 1], dtype=int)
     for a, b in _runs(labels == 0):
@@ -178,17 +192,18 @@ def _singular_segments(t, sat, lo, hi, t_end, joint) -> list[Arc]:
         labels[-1] = labels[-2]
     if labels[-1] == 0:
         raise StructureError(f"u{joint} never reaches a bound on [{t[lo]:.4g}, {t_end:.4g}]", (t[lo], t_end))
-    if SINGULAR in (labels[0], labels[-1]):
-        where = t[lo] if labels[0] == SINGULAR else t_end
-        raise StructureError(f"u{joint} lies inside its bounds at t = {where:.4g}, the start or end of a part of "
-                             "the motion: a singular arc there is not implemented", (where,))
+    if (labels[0] == SINGULAR and lo == 0) or (labels[-1] == SINGULAR and hi == last):
+        where = t[lo] if labels[0] == SINGULAR and lo == 0 else t_end
+        raise StructureError(f"u{joint} lies inside its bounds at t = {where:.4g}, the start or end of the motion: "
+                             "a singular arc there is not implemented", (where,))
     arcs, start = [], t[lo]
-    runs = [(a, b) for a, b in _label_runs(labels)]
-    for (a, b), nxt in zip(runs, runs[1:] + [None]):
-        end = t_end if nxt is None else t[lo + nxt[0]]
+    runs = _label_runs(labels)
+    for (a, _), nxt in zip(runs, runs[1:] + [None]):
         kind, side = ("singular", 0) if labels[a] == SINGULAR else ("control-bound", int(labels[a]))
-        arcs.append(Arc(kind, joint, start, end, side))
-        start = end
+        if nxt is None:
+            return _ending_inside(arcs, kind, joint, start, t_end, side, t)
+        arcs.append(Arc(kind, joint, start, t[lo + nxt[0]], side))
+        start = t[lo + nxt[0]]
     return arcs
 
 
@@ -256,6 +271,9 @@ def _joint_arcs(sol, joint: int, tol: Tolerances) -> tuple[list[Arc], list[int]]
         arcs.append(Arc(kind, joint, t[a], t[exit_k], side))
         lo = exit_k
     n = len(t) - 1
+    if lo >= n:
+        raise StructureError(f"qd{joint} leaves its bound in the last grid interval: not resolved by the grid",
+                             (t[n - 1], t[n]))
     arcs += _control_segments(t, sol.u[:, j], problem.umax, lo, n, t[n], tol, joint, problem.objective)
     return arcs, touches
 
@@ -306,8 +324,8 @@ def refined_time(sol, before: Arc, after: Arc) -> float:
     k = int(np.argmin(np.abs(t - after.start)))
     if "angle-bound" in (before.kind, after.kind):
         return float(t[k])
-    if "singular" in (before.kind, after.kind):  # Table 2's time: the collocation control rings there
-        return float(t[k])
+    if "singular" in (before.kind, after.kind) and "velocity-bound" not in (before.kind, after.kind):
+        return float(t[k])  # Table 2's time: the collocation control rings there
     if "free" in (before.kind, after.kind):
         return _free_junction_time(sol, before, after, int(np.searchsorted(t, after.start)))
     if before.kind == after.kind == "control-bound":
