@@ -161,3 +161,15 @@ def test_a_switch_at_the_final_grid_point_starts_in_the_last_interval():
     singular = _singular_segments(t, np.array([1, 1, 1, 1, 1, 1, 0, 0, -1]), 0, 8, 1.0, 1, 8)
     assert [a.kind for a in singular] == ["control-bound", "singular", "control-bound"]
     assert singular[-1].start == 0.9375 and singular[1].start == t[6]
+
+
+def test_singular_reader_separates_junctions_of_two_joints_on_one_grid_point():
+    from r3lib.indirect.reader import _separated
+
+    tf, t = 0.5, np.linspace(0, 0.5, 11)
+    arcs = [Arc("control-bound", 1, 0, 0.2, 1), Arc("singular", 1, 0.2, 0.3, 0), Arc("control-bound", 1, 0.3, tf, -1),
+            Arc("control-bound", 2, 0, 0.2, -1), Arc("control-bound", 2, 0.2, tf, 1),
+            Arc("control-bound", 3, 0, tf, 1)]
+    moved = _separated(Structure(tuple(arcs), tf), t)
+    times = moved.switching_times
+    assert times[0] == 0.2 and times[1] == pytest.approx(0.2 + 0.01 * 0.05) and times[2] == 0.3

@@ -307,8 +307,29 @@ def read_structure(sol, tol: Tolerances | None = None) -> Structure:
         refined += [Arc(a.kind, a.joint, lo, hi, a.side) for a, lo, hi in zip(arcs, bounds[:-1], bounds[1:])]
     structure = Structure(tuple(refined), float(sol.tf), sol.problem.objective,
                           grid_times=tuple(grid.switching_times), touches=touches)
+    if tol.singular:
+        structure = _separated(structure, sol.t)
     _check_distinct_events(structure, sol.t)
     return structure
+
+
+def _separated(structure: Structure, t: np.ndarray) -> Structure:
+    """The singular hypothesis puts junctions on grid points, where events of two joints can
+    coincide: move each such later junction a hundredth of its grid interval on (the order is then
+    a guess, which Newton and the verification judge)."""
+    arcs, previous = list(structure.arcs), -1.0
+    for event in structure.events:
+        time = event.time
+        if event.kind != "touch" and time - previous < 1e-6 * (t[-1] - t[0]):
+            i = min(int(np.searchsorted(t, time, side="right")), len(t) - 1)
+            time = previous + 0.01 * (t[i] - t[i - 1])
+            if time >= min(event.after.end, structure.tf) or event.before not in arcs or event.after not in arcs:
+                return structure
+            before, after = arcs.index(event.before), arcs.index(event.after)
+            arcs[before] = Arc(event.before.kind, event.joint, event.before.start, time, event.before.side)
+            arcs[after] = Arc(event.after.kind, event.joint, time, event.after.end, event.after.side)
+        previous = time
+    return Structure(tuple(arcs), structure.tf, structure.objective, structure.grid_times, structure.touches)
 
 
 def refined_time(sol, before: Arc, after: Arc) -> float:

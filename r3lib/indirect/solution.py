@@ -157,9 +157,12 @@ def check_singular_order(problem: Problem, layout: Layout, z: np.ndarray) -> Non
         smallest = float(np.min(np.abs(np.linalg.eigvals(gain))))
         if not smallest >= SINGULAR_GAIN_FLOOR:
             names = ", ".join(f"u{j + 1}" for j in joints)
+            others = [e for i, e in enumerate(seg.law) if i not in joints]
+            why = ("the other joints are on their velocity bounds, so minimum time may leave it undetermined "
+                   "there (a joint that does not fix tf)" if all(cond.law_kind(e) == "velocity" for e in others)
+                   else "a singular arc of higher order")
             raise StructureError(f"on the singular arc of {names} under {seg.law} the control does not appear in "
-                                 f"d2W~/dt2 (|d(phi2)/du| = {smallest:.1e}): a singular arc of higher order, "
-                                 "not implemented")
+                                 f"d2W~/dt2 (|d(phi2)/du| = {smallest:.1e}): {why}; not implemented")
 
 
 def _finish(problem: Problem, layout: Layout, z: np.ndarray, history: list[NewtonRecord], seconds: float,
