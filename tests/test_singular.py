@@ -173,3 +173,12 @@ def test_singular_reader_separates_junctions_of_two_joints_on_one_grid_point():
     moved = _separated(Structure(tuple(arcs), tf), t)
     times = moved.switching_times
     assert times[0] == 0.2 and times[1] == pytest.approx(0.2 + 0.01 * 0.05) and times[2] == 0.3
+
+
+def test_touch_points_keep_their_bang_control_in_the_singular_reader():
+    from r3lib.indirect.reader import _bang_through_touches
+
+    sat = np.array([1, 1, 0, 0, 1, 1, 0, 0, -1])
+    np.testing.assert_array_equal(_bang_through_touches(sat, (3,)), [1, 1, 1, 1, 1, 1, 0, 0, -1])
+    np.testing.assert_array_equal(_bang_through_touches(sat, (5,)), [1, 1, 0, 0, 1, 1, 1, 1, -1])
+    np.testing.assert_array_equal(_bang_through_touches(sat, ()), sat)

@@ -110,13 +110,15 @@ def _check_separation(runs: list[tuple[int, int, int]], what: str) -> None:
             raise StructureError(f"{what}: constrained arcs at grid points {b0} and {a1} are not separated")
 
 
-def _control_segments(t, u, umax, lo, hi, t_end, tol: Tolerances, joint: int, objective: str) -> list[Arc]:
+def _control_segments(t, u, umax, lo, hi, t_end, tol: Tolerances, joint: int, objective: str,
+                      touches: tuple[int, ...] = ()) -> list[Arc]:
     """Arcs of control u_j from t[lo] to t_end, read from the controls at grid points lo..hi
-    (a part of the motion where joint j is not on a state constraint)."""
+    (a part of the motion where joint j is not on a state constraint; ``touches``: grid indices
+    of its velocity touch points)."""
     sat = np.where(np.abs(u) >= umax * (1 - tol.control), np.sign(u), 0).astype(int)
     if objective == "time":
         if tol.singular:
-            return _singular_segments(t, sat, lo, hi, t_end, joint, len(t) - 1)
+            return _singular_segments(t, _bang_through_touches(sat, touches), lo, hi, t_end, joint, len(t) - 1)
         return _bang_segments(t, sat, lo, hi, t_end, joint)
     return _saturation_segments(t, sat, lo, hi, t_end, joint)
 
@@ -163,6 +165,24 @@ def _ending_inside(arcs: list[Arc], kind: str, joint: int, start: float, t_end: 
         arcs.append(Arc(last.kind, last.joint, last.start, start, last.side))
     arcs.append(Arc(kind, joint, start, t_end, side))
     return arcs
+
+
+def _bang_through_touches(sat: np.ndarray, touches) -> np.ndarray:
+    """A touch point keeps the bang control on both sides (the law does not change there): the
+    unsaturated grid points at and next to it take the sign of the saturated point before them."""
+    sat = sat.copy()
+    for k in touches:
+        a = k if sat[k] == 0 else k + 1 if k + 1 < len(sat) and sat[k + 1] == 0 else None
+        if a is None:
+            continue
+        b = a
+        while a > 0 and sat[a - 1] == 0:
+            a -= 1
+        while b + 1 < len(sat) and sat[b + 1] == 0:
+            b += 1
+        if a > 0:
+            sat[a : b + 1] = sat[a - 1]
+    return sat
 
 
 SINGULAR = 2
@@ -266,7 +286,8 @@ def _joint_arcs(sol, joint: int, tol: Tolerances) -> tuple[list[Arc], list[int]]
     touches = [a for a, b, _, _ in runs if a == b]
     arcs, lo = [], 0
     for a, b, side, kind in (r for r in runs if r[0] < r[1]):
-        arcs += _control_segments(t, sol.u[:, j], problem.umax, lo, a - 1, t[a], tol, joint, problem.objective)
+        arcs += _control_segments(t, sol.u[:, j], problem.umax, lo, a - 1, t[a], tol, joint, problem.objective,
+                                  tuple(touches))
         exit_k = b + 1  # first grid point off the bound
         arcs.append(Arc(kind, joint, t[a], t[exit_k], side))
         lo = exit_k
@@ -274,7 +295,8 @@ def _joint_arcs(sol, joint: int, tol: Tolerances) -> tuple[list[Arc], list[int]]
     if lo >= n:
         raise StructureError(f"qd{joint} leaves its bound in the last grid interval: not resolved by the grid",
                              (t[n - 1], t[n]))
-    arcs += _control_segments(t, sol.u[:, j], problem.umax, lo, n, t[n], tol, joint, problem.objective)
+    arcs += _control_segments(t, sol.u[:, j], problem.umax, lo, n, t[n], tol, joint, problem.objective,
+                              tuple(touches))
     return arcs, touches
 
 
