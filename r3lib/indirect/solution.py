@@ -160,7 +160,7 @@ def check_singular_order(problem: Problem, layout: Layout, z: np.ndarray) -> Non
             others = [e for i, e in enumerate(seg.law) if i not in joints]
             why = ("the other joints are on their velocity bounds, so minimum time may leave it undetermined "
                    "there (a joint that does not fix tf)" if all(cond.law_kind(e) == "velocity" for e in others)
-                   else "a singular arc of higher order")
+                   else "a singular arc of higher order, or a control that minimum time does not determine there")
             raise StructureError(f"on the singular arc of {names} under {seg.law} the control does not appear in "
                                  f"d2W~/dt2 (|d(phi2)/du| = {smallest:.1e}): {why}; not implemented")
 
