@@ -339,10 +339,10 @@ def _separated(structure: Structure, t: np.ndarray) -> Structure:
     """The singular hypothesis puts junctions on grid points, where events of two joints can
     coincide: move each such later junction a hundredth of its grid interval on (the order is then
     a guess, which Newton and the verification judge)."""
-    arcs, previous = list(structure.arcs), -1.0
+    arcs, previous, close = list(structure.arcs), -1.0, 2e-3 * float(np.min(np.diff(t)))
     for event in structure.events:
         time = event.time
-        if event.kind != "touch" and time - previous < 1e-6 * (t[-1] - t[0]):
+        if event.kind != "touch" and time - previous < close:  # what _check_distinct_events refuses
             i = min(int(np.searchsorted(t, time, side="right")), len(t) - 1)
             time = previous + 0.01 * (t[i] - t[i - 1])
             if time >= min(event.after.end, structure.tf) or event.before not in arcs or event.after not in arcs:
