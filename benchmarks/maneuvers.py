@@ -56,6 +56,8 @@ def maneuvers(count: int, seed: int) -> list[dict]:
 SINGULAR_REASONS = (
     ("next to a velocity bound or an end point", "start or end of a part"),
     ("its junction and another event in one grid interval", "fall together"),
+    ("its control does not appear in d2W~/dt2 (higher order, or not determined by minimum time)",
+     "does not appear in d2W"),
     ("Newton did not converge", "ConvergenceError"),
     ("the singular control exceeds its bound", "exceeds its bound"),
     ("verification failed", "violates the necessary conditions"),
@@ -71,8 +73,10 @@ def classify(certified: bool, reason: str | None) -> str:
         return "certified"
     attempts = (reason or "").split("; ")
     singular = [a for a in attempts if "singular arcs" in a.split(":")[0]]
+    plain_singular = [a for a in singular if "bridging" not in a.split(":")[0]]  # the default reader's
     if singular:
-        word = next((label for label, phrase in SINGULAR_REASONS if phrase in singular[-1]), singular[-1][:60])
+        last = (plain_singular or singular)[-1]
+        word = next((label for label, phrase in SINGULAR_REASONS if phrase in last), last[:60])
         return "singular arc tried: " + word
     plain = [a for a in attempts if "(" not in a.split(":")[0]]  # the default reader's word on the last mesh
     last = (plain or attempts)[-1]

@@ -279,6 +279,9 @@ def _attempt(problem: Problem, sols: list, tol: Tolerances, nodes: int, options:
     except StructureError as err:
         attempts.append(f"{label}: {err}")
         return None, list(err.times), list(err.times) if INTERIOR in str(err) else []
+    except ValueError as err:  # a defect of this hypothesis must not cost the maneuver its result
+        attempts.append(f"{label}: internal error of the structure reader (please report): {err}")
+        return None, [], []
     if structure.arcs in tried:
         return None, [], []
     tried.append(structure.arcs)
@@ -289,6 +292,9 @@ def _attempt(problem: Problem, sols: list, tol: Tolerances, nodes: int, options:
     except (StructureError, ConvergenceError) as err:
         attempts.append(f"{label}: {type(err).__name__}: {err}")
         return None, structure.switching_times, []
+    except ValueError as err:
+        attempts.append(f"{label}: internal error of the shooting (please report): {err}")
+        return None, [], []
 
 
 def solve(problem: Problem, grids=PAPER_GRIDS, rounds: int = REFINEMENT_ROUNDS, nodes: int = 15,

@@ -182,3 +182,17 @@ def test_touch_points_keep_their_bang_control_in_the_singular_reader():
     np.testing.assert_array_equal(_bang_through_touches(sat, (3,)), [1, 1, 1, 1, 1, 1, 0, 0, -1])
     np.testing.assert_array_equal(_bang_through_touches(sat, (5,)), [1, 1, 0, 0, 1, 1, 1, 1, -1])
     np.testing.assert_array_equal(_bang_through_touches(sat, ()), sat)
+
+
+def test_a_defect_of_one_hypothesis_leaves_the_maneuver_its_result(monkeypatch):
+    """A ValueError inside the reader is an internal error of that hypothesis: solve still returns
+    the finest collocation, uncertified, and says so (the CLI must not call it bad input)."""
+    from r3lib import hybrid
+
+    def broken(sol, tol=None):
+        raise ValueError("an arc needs start < end")
+
+    monkeypatch.setattr(hybrid, "read_structure", broken)
+    outcome = hybrid.solve(PAPER, grids=(7, 13), rounds=0)
+    assert not outcome.certified and "internal error of the structure reader" in outcome.reason
+    assert outcome.finest.stats.grid == 13

@@ -326,6 +326,11 @@ def read_structure(sol, tol: Tolerances | None = None) -> Structure:
     for arcs in per_joint:
         times = [refined_time(sol, a, b) for a, b in zip(arcs[:-1], arcs[1:])]
         bounds = [0.0] + times + [float(sol.tf)]
+        if np.any(np.diff(bounds) <= 0):
+            k = int(np.argmin(np.diff(bounds)))
+            raise StructureError(f"junctions of joint {arcs[0].joint} at t = {bounds[k]:.4g} and {bounds[k + 1]:.4g} "
+                                 "fall in one grid interval: a cluster the grid does not resolve",
+                                 (bounds[k], bounds[k + 1]))
         refined += [Arc(a.kind, a.joint, lo, hi, a.side) for a, lo, hi in zip(arcs, bounds[:-1], bounds[1:])]
     structure = Structure(tuple(refined), float(sol.tf), sol.problem.objective,
                           grid_times=tuple(grid.switching_times), touches=touches)
