@@ -172,9 +172,9 @@ bridges Remark 4's oscillations of qd on a velocity-bound arc."""
 
 SINGULAR_CONTROL_TOLERANCE = 1e-2
 """Relative distance to u_max that the first singular hypothesis counts as saturated.  Where a
-joint barely affects tf its switching function is small (1e-4 of the others') and IPOPT's
-barrier keeps its bang control about mu / |W| inside the bound (0.3 % on 321 points), which the
-default 1e-3 reads as a singular arc."""
+joint barely affects tf its switching function is small (a few percent of the others' at most)
+and IPOPT's barrier keeps its bang control about mu / |W| inside the bound (0.3 to 0.4 % on the
+maneuver of chapter 5), which the default 1e-3 reads as a singular arc."""
 
 SINGULAR_TOLERANCES = tuple(replace(tol, singular=True, control=c) for tol in READER_TOLERANCES
                             for c in (SINGULAR_CONTROL_TOLERANCE, tol.control))
