@@ -98,7 +98,7 @@ def hybrid(problem: Problem, grids=PAPER_GRIDS, nodes: int = 15, tolerances: Tol
     nodes = max(nodes, estimated.ns + 2)  # at least one node per switching point
     result = shoot(problem, estimated, sols[-1], nodes=nodes, options=options)
     out = HybridResult(problem, list(sols), estimated, result, None)
-    if problem.objective == "time" and any(a.kind == "singular" for a in estimated.arcs):
+    if problem.objective == "time" and estimated.has_singular_arcs:
         out.cross_check_note = "no adjoint-free cross-check: singular controls follow from the adjoints"
     elif problem.objective == "time":
         try:
@@ -285,10 +285,9 @@ def _attempt(problem: Problem, sols: list, tol: Tolerances, nodes: int, options:
     if structure.arcs in tried:
         return None, [], []
     tried.append(structure.arcs)
-    singular = any(a.kind == "singular" for a in structure.arcs)
     try:
-        return hybrid(problem, nodes=max(nodes, SINGULAR_NODES) if singular else nodes, options=options,
-                      collocation=sols, estimated=structure), [], []
+        return hybrid(problem, nodes=max(nodes, SINGULAR_NODES) if structure.has_singular_arcs else nodes,
+                      options=options, collocation=sols, estimated=structure), [], []
     except (StructureError, ConvergenceError) as err:
         attempts.append(f"{label}: {type(err).__name__}: {err}")
         return None, structure.switching_times, []

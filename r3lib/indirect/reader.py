@@ -171,16 +171,8 @@ def _bang_through_touches(sat: np.ndarray, touches) -> np.ndarray:
     """A touch point keeps the bang control on both sides (the law does not change there): the
     unsaturated grid points at and next to it take the sign of the saturated point before them."""
     sat = sat.copy()
-    for k in touches:
-        a = k if sat[k] == 0 else k + 1 if k + 1 < len(sat) and sat[k + 1] == 0 else None
-        if a is None:
-            continue
-        b = a
-        while a > 0 and sat[a - 1] == 0:
-            a -= 1
-        while b + 1 < len(sat) and sat[b + 1] == 0:
-            b += 1
-        if a > 0:
+    for a, b in _runs(sat == 0):
+        if a > 0 and any(a - 1 <= k <= b for k in touches):  # the run holds k or starts right after it
             sat[a : b + 1] = sat[a - 1]
     return sat
 
@@ -340,14 +332,18 @@ def read_structure(sol, tol: Tolerances | None = None) -> Structure:
     return structure
 
 
+DISTINCT_EVENTS = 1e-3
+"""Events closer than this fraction of the smallest grid interval are not told apart by the grid."""
+
+
 def _separated(structure: Structure, t: np.ndarray) -> Structure:
     """The singular hypothesis puts junctions on grid points, where events of two joints can
     coincide: move each such later junction a hundredth of its grid interval on (the order is then
     a guess, which Newton and the verification judge)."""
-    arcs, previous, close = list(structure.arcs), -1.0, 2e-3 * float(np.min(np.diff(t)))
+    arcs, previous, close = list(structure.arcs), -1.0, 2 * DISTINCT_EVENTS * float(np.min(np.diff(t)))
     for event in structure.events:
         time = event.time
-        if event.kind != "touch" and time - previous < close:  # what _check_distinct_events refuses
+        if event.kind != "touch" and time - previous < close:  # closer than _check_distinct_events allows
             i = min(int(np.searchsorted(t, time, side="right")), len(t) - 1)
             time = previous + 0.01 * (t[i] - t[i - 1])
             if time >= min(event.after.end, structure.tf) or event.before not in arcs or event.after not in arcs:
@@ -422,7 +418,7 @@ def _check_distinct_events(structure: Structure, t: np.ndarray) -> None:
     events = structure.events
     h = float(np.min(np.diff(t)))
     for a, b in zip(events[:-1], events[1:]):
-        if b.time - a.time < 1e-3 * h:
+        if b.time - a.time < DISTINCT_EVENTS * h:
             raise StructureError(
                 f"the {a.kind} of joint {a.joint} and the {b.kind} of joint {b.joint} fall together at "
                 f"t = {a.time:.4g}: their order is not resolved by the grid", (a.time, b.time)

@@ -60,5 +60,5 @@ def _state_arc_cached(problem: Problem, law: tuple[str, str, str]) -> StateArcFu
 
 
 def state_arc_functions(problem: Problem, law) -> StateArcFunctions:
-    """Arc functions of the state equations alone, for laws without stationary controls."""
+    """Arc functions of the state equations alone, for laws without stationary or singular controls."""
     return _state_arc_cached(problem, cond.check_law(law))

@@ -145,6 +145,11 @@ class Structure:
         return [e.time for e in self.events]
 
     @property
+    def has_singular_arcs(self) -> bool:
+        """True when some joint has a singular arc (minimum time)."""
+        return any(a.kind == "singular" for a in self.arcs)
+
+    @property
     def ns(self) -> int:
         """NS of Table 1, the number of switching points."""
         return len(self.events)
