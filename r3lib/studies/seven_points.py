@@ -1,4 +1,4 @@
-"""Table 1's 7-point row: where could 0.56901402 come from?  (Chapter 3.)
+"""Table 1's 7-point row: where could its tf (`paper.TABLE1`) come from?  (Chapter 3.)
 
 Two kinds of checks of the minimum-time NLP on the 7-point grid:
 
