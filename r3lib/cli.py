@@ -28,7 +28,7 @@ from .collocation import InfeasibleProblemError
 from .errors import ConvergenceError, StructureError
 from .problem import OBJECTIVES, PAPER_Q0, PAPER_QF, Problem
 
-VALUE_OPTIONS = ("--objective", "--tf", "--q0", "--qf", "--load", "--umax", "--grids", "--method", "--json")
+VALUE_OPTIONS = ("--objective", "--tf", "--epsilon", "--q0", "--qf", "--load", "--umax", "--grids", "--method", "--json")
 """Options that take a value; ``--q0 -0.5,-1.0,0.8`` is rewritten to ``--q0=-0.5,-1.0,0.8``."""
 
 
@@ -113,8 +113,10 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="python -m r3lib", description="Optimal motions of the Manutec r3.")
     sub = parser.add_subparsers(dest="command", required=True)
     solve = sub.add_parser("solve", help="compute an optimal point-to-point motion")
-    solve.add_argument("--objective", choices=list(OBJECTIVES), default="time", help="J1 time, J2 energy, J3 power")
+    solve.add_argument("--objective", choices=list(OBJECTIVES), default="time",
+                       help="J1 time, J2 energy, J3 power, regularized J1 + epsilon J2")
     solve.add_argument("--tf", type=float, default=None, help="prescribed final time [s] (energy, power)")
+    solve.add_argument("--epsilon", type=float, default=None, help="weight of J2 in the regularized objective")
     solve.add_argument("--q0", type=_vector, default=PAPER_Q0, help="initial angles a,b,c [rad]")
     solve.add_argument("--qf", type=_vector, default=PAPER_QF, help="final angles a,b,c [rad]")
     solve.add_argument("--load", type=float, default=0.0, help="load [kg], 0 to 15")
@@ -152,6 +154,7 @@ def problem_from_args(args: argparse.Namespace) -> Problem:
         args.qf,
         objective=args.objective,
         tf=args.tf,
+        epsilon=args.epsilon,
         load=args.load,
         umax=args.umax,
         angle_limits=not args.no_angle_limits,

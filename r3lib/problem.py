@@ -19,7 +19,10 @@ OBJECTIVES = {
     "time": "J1 = tf (eq. 6), free final time",
     "energy": "J2 = integral of sum u_i^2 (eq. 7), fixed final time",
     "power": "J3 = integral of sum (qd_i u_i)^2 (eq. 8), fixed final time",
+    "regularized": "J1 + epsilon J2 = tf + epsilon * integral of sum u_i^2, free final time (needs epsilon)",
 }
+"""The objectives; 'regularized' is not the paper's: it makes the minimum-time controls unique
+(issue 12), and its limit epsilon -> 0 is the least-energy motion among the fastest ones."""
 
 PAPER_Q0 = (0.0, -1.5, 0.0)
 """Initial angles of the paper's quarter rotation, eq. 27 [rad]."""
@@ -51,6 +54,11 @@ class Problem:
     vmax : the velocity bounds of eq. 11 [rad/s], one per joint; None (default) for the
         robot's own (``QD_MAX`` of the body data).  A parameter, so that the sensitivity of an
         optimum to the bounds can be checked by finite differences (issue 13).
+    epsilon : the weight of the energy term of the 'regularized' objective, J = tf + epsilon
+        * integral of sum u_i^2 (required there, not allowed for the others).
+    regularized_joints : the joints (1-based) whose u_i^2 the regularized objective weighs;
+        None for all three.  Regularizing one joint only tells whether that joint fixes tf
+        (:mod:`r3lib.studies.regularization`); the indirect method needs all three.
     """
 
     q0: tuple[float, float, float] = PAPER_Q0
@@ -62,6 +70,8 @@ class Problem:
     angle_limits: bool = True
     velocity_limits: bool = True
     vmax: tuple[float, float, float] | None = None
+    epsilon: float | None = None
+    regularized_joints: tuple[int, ...] | None = None
     robot: Robot = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
@@ -82,9 +92,10 @@ class Problem:
         self._check_boundary_values()
 
     def _check_final_time(self) -> None:
-        if self.objective == "time":
+        self._check_epsilon()
+        if self.free_tf:
             if self.tf is not None:
-                raise ValueError("the minimum-time objective has a free final time: do not prescribe tf")
+                raise ValueError(f"the {self.objective!r} objective has a free final time: do not prescribe tf")
             return
         if self.tf is None:
             raise ValueError(
@@ -94,6 +105,21 @@ class Problem:
         if not (np.isfinite(self.tf) and self.tf > 0):
             raise ValueError(f"tf = {self.tf!r} s must be a positive number")
         object.__setattr__(self, "tf", float(self.tf))
+
+    def _check_epsilon(self) -> None:
+        if self.objective != "regularized":
+            if self.epsilon is not None or self.regularized_joints is not None:
+                raise ValueError(f"epsilon and regularized_joints belong to the 'regularized' objective, "
+                                 f"not to {self.objective!r}")
+            return
+        if self.epsilon is None or not (np.isfinite(self.epsilon) and self.epsilon > 0):
+            raise ValueError(f"the regularized objective needs a positive weight epsilon, got {self.epsilon!r}")
+        object.__setattr__(self, "epsilon", float(self.epsilon))
+        if self.regularized_joints is not None:
+            joints = tuple(sorted({int(j) for j in self.regularized_joints}))
+            if not joints or any(j not in (1, 2, 3) for j in joints):
+                raise ValueError(f"regularized_joints must name joints 1, 2 or 3, got {self.regularized_joints!r}")
+            object.__setattr__(self, "regularized_joints", None if joints == (1, 2, 3) else joints)
 
     def _check_vmax(self) -> None:
         if self.vmax is None:
@@ -124,9 +150,34 @@ class Problem:
         """A copy with some fields changed (validated again)."""
         return replace(self, **changes)
 
+    @property
+    def free_tf(self) -> bool:
+        """Whether tf is free (J1 and the regularized J1 + epsilon J2) rather than prescribed."""
+        return self.objective in ("time", "regularized")
+
+    @property
+    def integral(self) -> str:
+        """The integral the state x7 of eq. 14 carries: the objective's own, 'energy' for the
+        regularized objective (whose cost is then tf + epsilon x7(tf))."""
+        return "energy" if self.objective == "regularized" else self.objective
+
+    @property
+    def energy_weights(self) -> tuple[float, float, float]:
+        """The weights w_i of x7' = sum w_i u_i^2: 1 for a regularized joint, 0 for the others
+        (all 1 unless only some joints are regularized)."""
+        joints = self.regularized_joints or (1, 2, 3)
+        return tuple(1.0 if j in joints else 0.0 for j in (1, 2, 3))
+
+    def x7_rate(self, qd, u):
+        """x7' of eq. 14 (CasADi or numpy): the objective's integrand, for the regularized
+        objective sum w_i u_i^2 (:attr:`energy_weights`)."""
+        return integrand(self.integral, qd, u, self.energy_weights)
+
     def running_cost(self, qd, u):
-        """The integrand x7' of eq. 14 for this problem's objective (CasADi or numpy)."""
-        return integrand(self.objective, qd, u)
+        """The integrand of the objective's integral term: x7' of eq. 14, times epsilon for the
+        regularized objective (CasADi or numpy)."""
+        weight = self.epsilon if self.objective == "regularized" else 1.0
+        return weight * self.x7_rate(qd, u)
 
     @property
     def x0(self) -> np.ndarray:
@@ -157,7 +208,10 @@ class Problem:
         if self.velocity_limits:
             bounds.append("velocity bounds" if self.vmax is None else f"velocity bounds {self.vmax} rad/s")
         tf = "free tf" if self.tf is None else f"tf = {self.tf:g} s"
+        weight = "" if self.epsilon is None else f", epsilon = {self.epsilon:g}"
+        if self.regularized_joints is not None:
+            weight += f" on joints {self.regularized_joints}"
         return (
-            f"{self.objective} ({tf}), q0 = {self.q0}, qf = {self.qf}, load {self.load:g} kg, "
+            f"{self.objective} ({tf}{weight}), q0 = {self.q0}, qf = {self.qf}, load {self.load:g} kg, "
             + ", ".join(bounds)
         )

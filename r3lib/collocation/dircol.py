@@ -66,7 +66,7 @@ class CollocationSolution:
     x: np.ndarray  # (N, 7) states (q, qd, x7) at the grid points
     u: np.ndarray  # (N, 3) controls at the grid points
     tf: float
-    objective: float  # x7(tf) for energy/power, tf for time
+    objective: float  # x7(tf) for energy/power, tf for time, tf + epsilon x7(tf) regularized
     t_mid: np.ndarray  # (N-1,) interval midpoints
     costate: np.ndarray  # (N, 7) adjoint estimates at the grid points
     costate_mid: np.ndarray  # (N-1, 7) adjoint estimates at the midpoints
@@ -77,7 +77,7 @@ class CollocationSolution:
     @cached_property
     def xdot(self) -> np.ndarray:
         """f(x_k, u_k) at the grid points (eqs. 13-14), (N, 7)."""
-        return evaluate_ode(self.problem.robot.ode(self.problem.objective), self.x, self.u)
+        return evaluate_ode(self.problem.robot.ode(self.problem.integral, self.problem.energy_weights), self.x, self.u)
 
     def state(self, t) -> np.ndarray:
         """States at times t from the piecewise cubic Hermite interpolant, (len(t), 7)."""
@@ -125,18 +125,21 @@ def _simpson_integral(sol: CollocationSolution, objective: str) -> float:
 
 
 @functools.lru_cache(maxsize=None)
-def robot_ode(objective: str) -> ca.Function:
-    """f(x, u, theta) of eqs. 13-14 with the load mass theta = (m_L,) as a parameter."""
+def robot_ode(objective: str, weights: tuple = (1.0, 1.0, 1.0)) -> ca.Function:
+    """f(x, u, theta) of eqs. 13-14 with the load mass theta = (m_L,) as a parameter (``weights``
+    of the energy's joint terms, :func:`~r3lib.model.robot.integrand`)."""
     f = casadi_functions()
     x, u, ml = ca.SX.sym("x", NX), ca.SX.sym("u", NU), ca.SX.sym("mL")
     q, qd = x[:NQ], x[NQ : 2 * NQ]
-    rhs = ca.vertcat(qd, f.qdd(q, qd, u, ml), integrand(objective, qd, u))
-    return ca.Function(f"r3_{objective}", [x, u, ml], [rhs], ["x", "u", "theta"], ["xdot"])
+    rhs = ca.vertcat(qd, f.qdd(q, qd, u, ml), integrand(objective, qd, u, weights))
+    name = objective if weights == (1.0, 1.0, 1.0) else f"{objective}_w{''.join(str(int(w)) for w in weights)}"
+    return ca.Function(f"r3_{name}", [x, u, ml], [rhs], ["x", "u", "theta"], ["xdot"])
 
 
 @functools.lru_cache(maxsize=None)
-def robot_interval_functions(objective: str, compiled: bool) -> tuple[ca.Function, ca.Function, ca.Function]:
-    funs = interval_functions(robot_ode(objective))
+def robot_interval_functions(objective: str, compiled: bool,
+                             weights: tuple = (1.0, 1.0, 1.0)) -> tuple[ca.Function, ca.Function, ca.Function]:
+    funs = interval_functions(robot_ode(objective, weights))
     if not compiled:
         return funs
     # the defect itself stays a CasADi SX function, so that the NLP remains differentiable
@@ -145,24 +148,29 @@ def robot_interval_functions(objective: str, compiled: bool) -> tuple[ca.Functio
 
 @functools.lru_cache(maxsize=64)
 def robot_transcription(
-    objective: str, tau: tuple, tol: float, max_iter: int, compiled: bool, nlp_solver: str = "ipopt"
+    objective: str, tau: tuple, tol: float, max_iter: int, compiled: bool, nlp_solver: str = "ipopt",
+    epsilon: float | None = None, weights: tuple = (1.0, 1.0, 1.0),
 ) -> Transcription:
     """The NLP of the robot problem on a grid, built once per process.
 
     Boundary values and the load are NLP parameters, the bounds are given at
-    solve time, so one NLP serves every maneuver with this objective and grid.
+    solve time, so one NLP serves every maneuver with this objective and grid
+    (and, for the regularized objective tf + epsilon x7(tf), this epsilon).
     """
-    free_tf = objective == "time"
+    regularized = objective == "regularized"
+    integral = "energy" if regularized else objective  # what x7 carries (Problem.integral)
+    free_tf = objective in ("time", "regularized")
     return transcribe(
-        robot_ode(objective),
+        robot_ode(integral, weights),
         np.array(tau),
         free_tf,
         fixed_end=range(2 * NQ),  # q(tf), qd(tf) of eq. 5; x7(tf) is free (for J1 too, Remark 2)
-        mayer_state=None if free_tf else NX - 1,
+        mayer_state=None if objective == "time" else NX - 1,
         tol=tol,
         max_iter=max_iter,
-        interval=robot_interval_functions(objective, compiled),
+        interval=robot_interval_functions(integral, compiled, weights),
         nlp_solver=nlp_solver,
+        regularization=epsilon if regularized else None,
     )
 
 
@@ -229,7 +237,8 @@ def solve_collocation(
     n_cached = robot_transcription.cache_info().currsize
     if nlp_solver not in NLP_SOLVERS:
         raise ValueError(f"unknown NLP solver {nlp_solver!r}: expected one of {NLP_SOLVERS}")
-    tr = robot_transcription(problem.objective, tuple(tau), float(tol), int(max_iter), bool(compiled), nlp_solver)
+    tr = robot_transcription(problem.objective, tuple(tau), float(tol), int(max_iter), bool(compiled), nlp_solver,
+                             problem.epsilon, problem.energy_weights)
     built = robot_transcription.cache_info().currsize > n_cached
     x0, u0, tf0 = _initial_guess(problem, tau, guess)
     lbz, ubz = box_bounds(problem, tr)

@@ -272,6 +272,7 @@ def transcribe(
     max_iter: int = 3000,
     interval: tuple[ca.Function, ca.Function, ca.Function] | None = None,
     nlp_solver: str = "ipopt",
+    regularization: float | None = None,
 ) -> Transcription:
     """Build the Hermite-Simpson NLP of an ODE ``ode(x[nx], u[nu][, theta]) -> xdot``.
 
@@ -281,6 +282,8 @@ def transcribe(
         (default: all at the start, all but the Mayer state at the end).
     mayer_state : index of the state whose final value is minimized
         (x7 of eq. 14); None with ``free_tf`` minimizes tf.
+    regularization : with ``free_tf`` and ``mayer_state``, the weight epsilon of the
+        objective tf + epsilon x_mayer(tf) (the regularized minimum time).
     interval : the (defect, Jacobian, Hessian) functions of one interval, by
         default :func:`interval_functions` of ``ode`` (pass compiled ones,
         see :func:`compile_functions`, for speed).
@@ -297,6 +300,8 @@ def transcribe(
     nx, nu, n = ode.size1_in(0), ode.size1_in(1), len(tau)
     if not free_tf and mayer_state is None:
         raise ValueError("with a prescribed tf the objective needs a Mayer state (mayer_state)")
+    if regularization is not None and not (free_tf and mayer_state is not None and regularization > 0):
+        raise ValueError("a regularization weight needs a free tf, a Mayer state and a positive weight")
     fixed_start = tuple(range(nx)) if fixed_start is None else tuple(int(i) for i in fixed_start)
     if fixed_end is None:
         fixed_end = tuple(i for i in range(nx) if i != mayer_state)
@@ -315,6 +320,8 @@ def transcribe(
     d_fun, j_fun, h_fun = interval_functions(ode) if interval is None else interval
     g = ca.vec(d_fun.map(n - 1)(zeta, dtau, theta))
     objective = z[nz - 1] if mayer_state is None else z[(n - 1) * nx + mayer_state]
+    if regularization is not None:  # tf + epsilon * x_mayer(tf), both free
+        objective = z[nz - 1] + regularization * objective
     jac_sp, jac_a = _scatter(j_fun.sparsity_out(0), local, pos, (nx * (n - 1), len(free)), hessian=False)
     hess_sp, hess_a = _scatter(h_fun.sparsity_out(0), local, pos, (len(free), len(free)), hessian=True)
     jac = ca.sparsity_cast(ca.mtimes(jac_a, j_fun.map(n - 1)(zeta, dtau, theta).nz[:]), jac_sp)

@@ -111,6 +111,9 @@ def check_supported(problem: Problem, structure: Structure) -> None:
     """Refuse structures the BVP assembly does not implement, naming them."""
     if structure.objective != problem.objective:
         raise StructureError(f"structure for {structure.objective!r} but problem objective {problem.objective!r}")
+    if problem.regularized_joints is not None:
+        raise StructureError(f"only joints {problem.regularized_joints} are regularized: H is not strictly convex in "
+                             "the other controls, and the BVP of a regularized problem needs all three")
     for e in structure.events:
         if "angle-bound" in (e.before.kind, e.after.kind):
             raise StructureError(
@@ -254,7 +257,7 @@ def build_residual(problem: Problem, layout: Layout, cvodes: CvodesOptions = Cvo
             y = z[layout.node(s + 1)]
             res.append(y_end - y)
     res.append(y_end[: cond.NX] - ca.DM(problem.xf[: cond.NX]))
-    if problem.objective == "time":
+    if problem.free_tf:
         res.append(cond.arc_functions(problem, laws[-1]).hamiltonian(extended(y_end)) + 1)
     else:
         res.append(ca.sum1(lengths) - problem.tf)

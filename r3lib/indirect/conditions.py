@@ -55,7 +55,7 @@ import casadi as ca
 import numpy as np
 
 from ..model import casadi_functions, drive_matrix, integrand
-from ..problem import Problem
+from ..problem import OBJECTIVES, Problem
 
 JOINT_LAWS = ("bang+", "bang-", "velocity+", "velocity-", "angle+", "angle-", "stationary", "clip", "singular")
 """The control laws a joint can follow on an arc."""
@@ -115,7 +115,8 @@ def constraint_target_qdd(kind: str, q_i, qd_i):
 
 
 def lambda7(objective: str) -> float:
-    """lambda_7 of eq. 23: 0 for J1 (no x7 term in eq. 16), 1 for J2 and J3."""
+    """lambda_7 of eq. 23: 0 for J1 (no x7 term in eq. 16), 1 for J2, J3 and the regularized
+    J1 + epsilon J2 (whose running cost carries the epsilon, :meth:`Problem.running_cost`)."""
     return 0.0 if objective == "time" else 1.0
 
 
@@ -374,10 +375,11 @@ def entry_jump(kind: str, joint: int, x, nu):
 
 
 def regular_hamiltonian(objective: str) -> bool:
-    """True for J2 and J3: H contains sum u_i^2 or sum (qd_i u_i)^2 and is strictly convex
-    in u (for J3 where qd_i != 0, e.g. on a velocity bound); False for J1 (H linear in u)."""
-    if objective not in ("time", "energy", "power"):
-        raise ValueError(f"objective must be 'time', 'energy' or 'power', got {objective!r}")
+    """True for J2, J3 and the regularized J1 + epsilon J2: H contains sum u_i^2 or
+    sum (qd_i u_i)^2 and is strictly convex in u (for J3 where qd_i != 0, e.g. on a velocity
+    bound); False for J1 (H linear in u)."""
+    if objective not in OBJECTIVES:
+        raise ValueError(f"objective must be one of {tuple(OBJECTIVES)}, got {objective!r}")
     return objective != "time"
 
 

@@ -71,7 +71,10 @@ class ShootingSolution:
 
     @property
     def objective(self) -> float:
-        """The optimal value: tf (J1) or x7(tf) = the integral of eq. 7 or 8 (J2, J3)."""
+        """The optimal value: tf (J1), x7(tf) = the integral of eq. 7 or 8 (J2, J3), or
+        tf + epsilon x7(tf) (regularized)."""
+        if self.problem.objective == "regularized":
+            return self.tf + self.problem.epsilon * float(self.integrals["energy"])
         return self.tf if self.problem.objective == "time" else float(self.integrals[self.problem.objective])
 
     def state(self, t) -> np.ndarray:

@@ -141,7 +141,7 @@ def verify(problem: Problem, layout: Layout, z: np.ndarray, traj: Trajectory) ->
     laws = layout.structure.interval_laws()
     kinds, sides = control_modes(problem, traj, laws)
     x_end = traj.y[-1, : cond.NX]
-    h_ref = -1.0 if problem.objective == "time" else float(np.mean(traj.H))
+    h_ref = -1.0 if problem.free_tf else float(np.mean(traj.H))
     constrained = (kinds == "velocity") | (kinds == "angle")
     nus = z[layout.nus]
     out = {

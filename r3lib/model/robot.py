@@ -127,33 +127,34 @@ class Robot:
         """qdd as a CasADi expression of CasADi q, qd, u (for use inside NLPs and ODEs)."""
         return self._f.qdd(q, qd, u, self.load)
 
-    def ode(self, objective: str = "time") -> ca.Function:
+    def ode(self, objective: str = "time", weights: tuple[float, float, float] = (1.0, 1.0, 1.0)) -> ca.Function:
         """Right-hand side f(x, u) of eqs. 13-14, x = (q, qd, x7).
 
-        x7' = 0 for J1 ('time'), sum u_i^2 for J2 ('energy'),
-        sum (qd_i u_i)^2 for J3 ('power').
+        x7' = 0 for J1 ('time'), sum u_i^2 for J2 ('energy', or sum w_i u_i^2 with
+        ``weights``), sum (qd_i u_i)^2 for J3 ('power').
         """
-        return _ode_function(self.load, objective)
+        return _ode_function(self.load, objective, tuple(float(w) for w in weights))
 
 
-def integrand(objective: str, qd, u):
-    """The running cost x7' of eq. 14 for an objective name (CasADi or numpy)."""
+def integrand(objective: str, qd, u, weights: tuple[float, float, float] = (1.0, 1.0, 1.0)):
+    """The running cost x7' of eq. 14 for an objective name (CasADi or numpy); ``weights`` weigh
+    the joints' terms of the energy (sum w_i u_i^2, for a regularization of some joints only)."""
     if objective == "time":
         return 0 * u[0]
     if objective == "energy":
-        return u[0] ** 2 + u[1] ** 2 + u[2] ** 2
+        return weights[0] * u[0] ** 2 + weights[1] * u[1] ** 2 + weights[2] * u[2] ** 2
     if objective == "power":
         return (qd[0] * u[0]) ** 2 + (qd[1] * u[1]) ** 2 + (qd[2] * u[2]) ** 2
     raise ValueError(f"unknown objective {objective!r}: expected 'time' (J1), 'energy' (J2) or 'power' (J3)")
 
 
 @functools.lru_cache(maxsize=None)
-def _ode_function(load: float, objective: str) -> ca.Function:
+def _ode_function(load: float, objective: str, weights: tuple[float, float, float]) -> ca.Function:
     f = casadi_functions()
     x = ca.SX.sym("x", 7)
     u = ca.SX.sym("u", 3)
     q, qd = x[0:3], x[3:6]
-    rhs = ca.vertcat(qd, f.qdd(q, qd, u, load), integrand(objective, qd, u))
+    rhs = ca.vertcat(qd, f.qdd(q, qd, u, load), integrand(objective, qd, u, weights))
     return ca.Function(f"r3_ode_{objective}", [x, u], [rhs], ["x", "u"], ["xdot"])
 
 
