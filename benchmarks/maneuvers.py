@@ -8,6 +8,10 @@ the minimum-time outcome), by :func:`r3lib.hybrid.solve`.  Prints the count in
 each outcome class (certified, and uncertified by the first reason), seconds per
 maneuver, and the largest gap between a certified tf and its finest collocation.
 
+Where minimum time is not certified, the outcome also holds the regularized problem (epsilon =
+1e-3, :data:`r3lib.hybrid.REGULARIZATION_EPSILON`); the report counts how many of those are
+certified and how wide their brackets of t_min are.
+
 Every finished maneuver is appended to ``OUT/results.jsonl`` at once; a rerun
 with the same arguments computes only the missing ones.
 
@@ -91,6 +95,9 @@ def run_one(m: dict, objective: str, tf: float | None) -> dict:
         row = {"class": classify(outcome.certified, outcome.reason), "tf": outcome.tf, "certified": outcome.certified,
                "collocation_tf": float(outcome.finest.tf), "objective_value": outcome.objective,
                "reason": outcome.reason}
+        if outcome.regularized is not None:
+            reg = outcome.as_dict()["regularized"]
+            row.update(regularized_certified=reg["certified"], t_min_bracket=reg.get("t_min_bracket"))
     except (ConvergenceError, ValueError) as err:
         row = {"class": f"no result: {type(err).__name__}", "certified": False, "reason": str(err)}
     return {**m, "objective": objective, "seconds": time.perf_counter() - start, **row}
@@ -143,6 +150,24 @@ def report(rows: list[dict]) -> None:
         gaps = [abs(r["collocation_tf"] - r["tf"]) / r["tf"] for r in mine if r["certified"] and objective == "time"]
         if gaps:
             print(f"largest relative gap certified tf vs finest collocation: {max(gaps):.2e}")
+        regularized_report([r for r in mine if not r["certified"] and "regularized_certified" in r])
+
+
+def regularized_report(rows: list[dict]) -> None:
+    """The uncertified minimum-time maneuvers' regularized motions (epsilon = 1e-3): how many are
+    certified, the relative width of their brackets of t_min, and whether the bracket holds the
+    finest minimum-time collocation's tf."""
+    if not rows:
+        return
+    brackets = [r for r in rows if r["regularized_certified"]]
+    print(f"uncertified with a certified regularized motion: {len(brackets)} of {len(rows)}")
+    if brackets:
+        widths = np.array([(hi - lo) / hi for lo, hi in (r["t_min_bracket"] for r in brackets)])
+        above = np.array([hi / r["collocation_tf"] - 1 for r, (lo, hi) in ((r, r["t_min_bracket"]) for r in brackets)])
+        inside = sum(lo <= r["collocation_tf"] <= hi for r, (lo, hi) in ((r, r["t_min_bracket"]) for r in brackets))
+        print(f"  relative bracket width: median {np.median(widths):.2e}, max {widths.max():.2e}; "
+              f"tf(epsilon) above the collocation's tf: median {np.median(above):.2e}, max {above.max():.2e}; "
+              f"bracket holds the collocation's tf: {inside} of {len(brackets)}")
 
 
 if __name__ == "__main__":

@@ -23,6 +23,7 @@ from .errors import ConvergenceError, StructureError
 from .indirect import CrossCheck, NewtonOptions, ShootingSolution, Structure, Tolerances, read_structure, shoot
 from .indirect import solve_switching_times
 from .indirect.reader import BRIDGING_TOLERANCES
+from .indirect.regularization import bracket, regularized
 from .problem import Problem
 
 
@@ -182,6 +183,11 @@ SINGULAR_TOLERANCES = tuple(replace(tol, singular=True, control=c) for tol in RE
 readers of :data:`READER_TOLERANCES` with such runs read as singular arcs, bang arcs first read
 with :data:`SINGULAR_CONTROL_TOLERANCE`, then with the default."""
 
+REGULARIZATION_EPSILON = 1e-3
+"""epsilon of the regularized problem tf + epsilon int sum u^2 that :func:`solve` solves when no
+minimum-time structure is certified (:mod:`r3lib.indirect.regularization`): its certified motion
+is admissible and brackets t_min."""
+
 SINGULAR_NODES = 40
 """Shooting nodes for a structure with singular arcs (the singular control varies fast near its
 junctions; with 15 nodes Newton's region of convergence is too small)."""
@@ -201,6 +207,7 @@ class Outcome:
     collocation: list[CollocationSolution]
     result: HybridResult | None
     attempts: list[str]
+    regularized: Outcome | None = None  # uncertified minimum time: the regularized problem's outcome
 
     @property
     def certified(self) -> bool:
@@ -230,9 +237,14 @@ class Outcome:
                     "trajectory": _trajectory_dict(self.result.shooting.t, self.result.shooting.x,
                                                    self.result.shooting.u)}
         sol = self.finest
-        return {"certified": False, "reason": self.reason, "tf": self.tf, "objective": self.objective,
-                "integrals": sol.integrals(), "best": f"collocation on {sol.stats.grid} points",
-                "trajectory": _trajectory_dict(sol.t, sol.x[:, :6], sol.u)}
+        out = {"certified": False, "reason": self.reason, "tf": self.tf, "objective": self.objective,
+               "integrals": sol.integrals(), "best": f"collocation on {sol.stats.grid} points",
+               "trajectory": _trajectory_dict(sol.t, sol.x[:, :6], sol.u)}
+        if self.regularized is not None:
+            out["regularized"] = {"epsilon": self.regularized.problem.epsilon, **self.regularized.as_dict()}
+            if self.regularized.certified:
+                out["regularized"]["t_min_bracket"] = list(bracket(self.regularized.result.shooting))
+        return out
 
     def summary(self) -> str:
         """One line: certified or not, tf and the objective."""
@@ -241,7 +253,12 @@ class Outcome:
         if self.certified:
             sh = self.result.shooting
             return f"certified: {value}; {sh.structure.ns} switching points, {sh.iterations} Newton iterations"
-        return f"uncertified: {value} from collocation on {self.finest.stats.grid} points; reason: {self.reason}"
+        line = f"uncertified: {value} from collocation on {self.finest.stats.grid} points; reason: {self.reason}"
+        if self.regularized is not None and self.regularized.certified:
+            lo, hi = bracket(self.regularized.result.shooting)
+            line += (f"; regularized (epsilon = {self.regularized.problem.epsilon:g}) certified: "
+                     f"t_min in [{lo:.6f}, {hi:.6f}] s")
+        return line
 
 
 def _reader_label(tol: Tolerances) -> str:
@@ -297,7 +314,7 @@ def _attempt(problem: Problem, sols: list, tol: Tolerances, nodes: int, options:
 
 
 def solve(problem: Problem, grids=PAPER_GRIDS, rounds: int = REFINEMENT_ROUNDS, nodes: int = 15,
-          options: NewtonOptions = NewtonOptions()) -> Outcome:
+          options: NewtonOptions = NewtonOptions(), regularize: bool = True) -> Outcome:
     """The hybrid method for any maneuver: collocation on ``grids``, then on each mesh the
     structure hypotheses of :data:`READER_TOLERANCES`, each accepted only when Newton converges
     and the verification passes; if none is, the mesh is refined locally (:func:`refined_grid`)
@@ -306,7 +323,9 @@ def solve(problem: Problem, grids=PAPER_GRIDS, rounds: int = REFINEMENT_ROUNDS, 
     a minimum-time control lies between its bounds, the hypotheses of
     :data:`SINGULAR_TOLERANCES` (singular arcs) come last.
 
-    Returns a certified :class:`Outcome`, or the finest collocation with the reasons.  Raises
+    Returns a certified :class:`Outcome`, or the finest collocation with the reasons; for minimum
+    time (with ``regularize``) also the outcome of the regularized problem with
+    :data:`REGULARIZATION_EPSILON`, whose certified motion brackets t_min.  Raises
     ConvergenceError only when no collocation converged at all, and ValueError
     (InfeasibleProblemError) for an infeasible problem such as a tf below the minimum time.
     """
@@ -338,4 +357,10 @@ def solve(problem: Problem, grids=PAPER_GRIDS, rounds: int = REFINEMENT_ROUNDS, 
         result, _, _ = _attempt(problem, sols, tol, nodes, options, attempts, tried)
         if result is not None:
             return Outcome(problem, sols, result, attempts)
-    return Outcome(problem, sols, None, attempts)
+    fallback = None
+    if problem.objective == "time" and regularize:
+        try:
+            fallback = solve(regularized(problem, REGULARIZATION_EPSILON), grids, rounds, nodes, options)
+        except ConvergenceError as err:
+            attempts.append(f"regularized problem (epsilon = {REGULARIZATION_EPSILON:g}): {err}")
+    return Outcome(problem, sols, None, attempts, fallback)

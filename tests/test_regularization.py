@@ -132,3 +132,15 @@ def test_regularized_controls_figure_has_a_line_per_epsilon():
     fig = regularized_controls_figure({s.epsilon: s.solution for s in chain}, refine(PAPER, (7, 13, 21))[-1], 7.5)
     for ax in fig.axes:
         assert sorted(line.get_gid() for line in ax.lines) == ["epsilon=0.001", "epsilon=0.01", "minimum time"]
+
+
+def test_uncertified_minimum_time_comes_with_the_certified_regularized_motion():
+    """A maneuver of the random set whose minimum time is not certified (chapter 5): the outcome
+    carries the regularized problem's certified motion, whose bracket holds the collocation's
+    minimum time, in the JSON and the summary line."""
+    outcome = solve(Problem((-0.378, 0.14, -1.892), (1.054, 0.107, -0.682), load=11.83))
+    assert not outcome.certified and outcome.regularized.certified
+    out = outcome.as_dict()["regularized"]
+    lo, hi = out["t_min_bracket"]
+    assert out["certified"] and out["epsilon"] == 1e-3 and lo < outcome.finest.tf < hi == out["tf"]
+    assert "regularized (epsilon = 0.001) certified: t_min in" in outcome.summary()
