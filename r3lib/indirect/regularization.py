@@ -96,7 +96,7 @@ def trajectory_sample(sol: ShootingSolution, epsilon: float | None = None) -> Tr
     y, u_arc = traj.y[keep, :6], traj.u[keep]
     # dH/du at u = 0 with the multipliers eta held: W~ = dH/du at u, minus the 2 epsilon u of H's quadratic term
     w = traj.W_tilde[keep] - 2 * problem.epsilon * u_arc
-    free = np.array([[structure.arc_at(j + 1, tk).kind not in STATE_ARCS for j in range(3)] for tk in t])
+    free = _off_state_arcs(structure, t)
     eps = problem.epsilon if epsilon is None else float(epsilon)
     stationary = _clipped(w, eps, problem.umax)
     flips = (np.abs(stationary[:-1]) >= problem.umax) & (stationary[:-1] * stationary[1:] < 0) & free[:-1] & free[1:]
@@ -105,9 +105,14 @@ def trajectory_sample(sol: ShootingSolution, epsilon: float | None = None) -> Tr
         t_new = np.unique(np.concatenate([t, extra]))
         y, w, u_arc = (np.column_stack([np.interp(t_new, t, a[:, i]) for i in range(a.shape[1])])
                        for a in (y, w, u_arc))
-        free = np.array([[structure.arc_at(j + 1, tk).kind not in STATE_ARCS for j in range(3)] for tk in t_new])
+        free = _off_state_arcs(structure, t_new)
         t, stationary = t_new, _clipped(w, eps, problem.umax)
     return TrajectorySample(problem, t, y, np.where(free, stationary, u_arc), float(sol.tf))
+
+
+def _off_state_arcs(structure: Structure, t: np.ndarray) -> np.ndarray:
+    """(len(t), 3): whether joint j is off its state constraints at each time."""
+    return np.array([[structure.arc_at(j + 1, tk).kind not in STATE_ARCS for j in range(3)] for tk in t])
 
 
 def _clipped(w: np.ndarray, epsilon: float, umax: float) -> np.ndarray:
