@@ -10,6 +10,9 @@ another solver's trajectory against it (issue 14, :mod:`r3lib.benchmark`).
 line per grid to stderr, and a one-line summary to stdout; ``--json FILE``
 (``-`` for stdout) writes the result instead.  Every result says whether it is
 ``certified`` (the necessary conditions solved and verified) and, if not, why.
+For the minimum power (``--objective power --method hybrid``, never certified) the JSON carries
+``cross_check``: J3 by the independent Radau IIA collocation (``value``) and the
+``relative_difference`` of the result's J3 to it (about 30 s more; ``--no-cross-check`` skips it).
 Methods are entries of :data:`METHODS`: a function ``(problem, args) -> dict``
 whose dict holds at least ``tf``, ``objective`` and ``integrals``.  A new
 method (e.g. ``hybrid``) is one more entry there.
@@ -23,6 +26,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 from . import collocation, hybrid
+from .collocation import radau_events
 from .benchmark import DEFAULT_SET, CheckInputError, check_file, format_report
 from .collocation import InfeasibleProblemError
 from .errors import ConvergenceError, StructureError
@@ -99,6 +103,12 @@ def run_hybrid(problem: Problem, args: argparse.Namespace) -> dict:
     out = outcome.as_dict()
     out["collocation"] = [stats_dict(s.stats) for s in outcome.collocation]
     out["summary"] = outcome.summary()
+    if problem.objective == "power" and not args.no_cross_check:
+        out["cross_check"] = radau_events.cross_check(problem, out["objective"])
+        print(f"cross-check: {out['cross_check']['method']}: power = {out['cross_check']['value']:.10g} "
+              f"({out['cross_check']['seconds']:.1f} s)", file=sys.stderr, flush=True)
+        out["summary"] += (f"; Radau cross-check {out['cross_check']['value']:.10g} "
+                           f"(relative difference {out['cross_check']['relative_difference']:+.1e})")
     return out
 
 
@@ -124,6 +134,8 @@ def build_parser() -> argparse.ArgumentParser:
     solve.add_argument("--grids", type=_grids, default=collocation.PAPER_GRIDS, help="e.g. 7,13,21,47,81")
     solve.add_argument("--method", choices=list(METHODS), default="collocation")
     solve.add_argument("--json", metavar="FILE", default=None, help="write the result as JSON ('-': stdout)")
+    solve.add_argument("--no-cross-check", action="store_true",
+                       help="power with --method hybrid: skip the Radau collocation cross-check (about 30 s)")
     table3 = sub.add_parser("table3", help="the paper's Table 3: the four motions, ours next to the paper's")
     table3.add_argument("--json", metavar="FILE", default=None, help="write the rows as JSON ('-': stdout)")
     add_benchmark_commands(sub)

@@ -22,6 +22,7 @@ levels l - 1, l, l + 1 is log2 of the ratio of successive differences.
 """
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -178,6 +179,20 @@ class FittedSolution:
     iterations: int
 
 
+def _keep_kinds(events: list, reference: list, near: float = 1e-3) -> list:
+    """``events`` with the kind of every zero of qd_i ('zero' or 'singular') taken from the zero of the
+    same joint in ``reference`` within ``near`` s: whether a zero lies on a saturated arc is read once,
+    on a mesh without smooth-control windows (a window would smooth a short saturated arc away)."""
+    out = []
+    for ev in events:
+        same = [r for r in reference if r.kind in ("zero", "singular") and r.joint == ev.joint
+                and abs(r.t - ev.t) < near]
+        if ev.kind in ("zero", "singular") and same:
+            ev = Event(min(same, key=lambda r: abs(r.t - ev.t)).kind, ev.joint, ev.t)
+        out.append(ev)
+    return out
+
+
 def _moved(old: list, new: list) -> float:
     """Largest shift of an event between two lists (inf when the lists differ in kind or number)."""
     if [(e.kind, e.joint) for e in old] != [(e.kind, e.joint) for e in new]:
@@ -192,7 +207,8 @@ def solve_fitted(problem: Problem, base: int, level: int = 0, d: int = 3, gradin
 
     Starts from ``events`` (or, when None, from those of a solution on ``base`` equal elements,
     then one solve on the fitted mesh without smooth-control windows, so that short saturated
-    windows are resolved before a zero of qd_i is taken for a singular point), solves on
+    windows are resolved before a zero of qd_i is taken for a singular point; the kinds of the zeros
+    stay those of ``events``, see :func:`_keep_kinds`), solves on
     :func:`event_mesh`, locates the events again and repeats until the events keep their number and
     kinds and the objective changes by less than ``rtol`` relative between two solves.  (The events
     themselves settle only to the accuracy of the adjoint estimates: near a junction the
@@ -207,14 +223,39 @@ def solve_fitted(problem: Problem, base: int, level: int = 0, d: int = 3, gradin
         guess = solve_radau(problem, event_mesh(locate_events(guess), tf, base, d, grading, level, smooth_width=None),
                             guess, tol)
         events = locate_events(guess)
+    reference = events
     moved, last = float("inf"), None
     for rounds in range(1, max_rounds + 1):
         mesh = event_mesh(events, tf, base, d, grading, level, smooth_width=smooth_width)
         sol = solve_radau(problem, mesh, guess, tol)
-        new = locate_events(sol)
+        new = _keep_kinds(locate_events(sol), reference)
         moved, events, guess = _moved(events, new), new, sol
         if last is not None and np.isfinite(moved) and abs(sol.objective - last) <= rtol * abs(sol.objective):
             return FittedSolution(sol, events, moved, rounds)
         last = sol.objective
     raise ConvergenceError(f"the events did not settle in {max_rounds} Radau solves (last shift {moved:.1e} s)",
                            {"events": [(e.kind, e.joint, e.t) for e in events]})
+
+
+CROSS_CHECK_BASE, CROSS_CHECK_LEVEL = 40, 1
+"""The mesh of :func:`cross_check`: 40 base elements bisected once (about 400 elements, d = 3);
+on the paper's J3 maneuver about half a minute, and within 1e-9 relative of the finest levels
+of chapter 6."""
+
+
+def cross_check(problem: Problem, value: float, base: int = CROSS_CHECK_BASE,
+                level: int = CROSS_CHECK_LEVEL) -> dict:
+    """The objective of ``problem`` by Radau collocation on the event-fitted mesh, next to another
+    method's ``value``: {'method', 'value', 'relative_difference' = value / Radau - 1, 'elements',
+    'seconds'} (the ``cross_check`` block of ``solve --method hybrid`` for J3, issue 17)."""
+    start = time.perf_counter()
+    fit = solve_fitted(problem, base, level)
+    radau = fit.solution.objective
+    return {
+        "method": f"Radau IIA collocation, d = {fit.solution.mesh.d}, event-fitted mesh of "
+                  f"{fit.solution.mesh.elements} elements",
+        "value": radau,
+        "relative_difference": value / radau - 1.0,
+        "elements": fit.solution.mesh.elements,
+        "seconds": time.perf_counter() - start,
+    }

@@ -10,16 +10,22 @@ found about it:
   collocation values;
 * :func:`velocity_zero_crossings` and :func:`singular_point_exponents`: the
   zeros of qd_3 near tf, where the canonical equations with the stationary
-  control of eq. 26 have a regular singular point.
+  control of eq. 26 have a regular singular point;
+* :func:`radau_convergence`, :func:`event_error_bars`, :func:`richardson_bounds`: the second,
+  independent direct method (Radau IIA on event-fitted meshes, issue 17) and its comparison
+  with the Hermite-Simpson grid limit.
 """
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
 
 from ..collocation import CollocationSolution
+from ..collocation.radau import RadauSolution
+from ..collocation.radau_events import solve_fitted
 from ..errors import ConvergenceError, StructureError
 from ..indirect.clip_law import CLIP_CVODES, shoot_clipped
 from ..indirect.conditions import NX, NY, arc_functions
@@ -183,3 +189,54 @@ def singular_point_exponents(sol: CollocationSolution, t_c: float, joint: int,
             out.append({"offset": offset, "side": side, "exponents": tuple(sorted(float(v.real) for v in ev[:2])),
                         "rest": float(np.abs(ev[2:]).max())})
     return out
+
+
+# --------------------------------------------------------------------------
+# The second method: Radau IIA collocation on event-fitted meshes (issue 17, route B)
+# --------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class RadauLevel:
+    """J3 and the cross integral on one refinement level of the event-fitted Radau mesh."""
+
+    level: int
+    elements: int
+    power: float  # J3 = x7(tf), eq. 8
+    energy: float  # int sum u^2 along the motion (eq. 7), Radau quadrature (R2)
+    events: list
+    rounds: int  # solves of the solve-locate-refit iteration on this level
+    seconds: float
+    solution: RadauSolution
+
+
+def radau_convergence(problem: Problem, base: int = 40, levels: int = 3, d: int = 3,
+                      grading: int = 6) -> list[RadauLevel]:
+    """J3 by Radau IIA collocation (:func:`~r3lib.collocation.radau_events.solve_fitted`) on the
+    levels 0..levels-1 of the event-fitted mesh (each level bisects every element of the previous
+    one), each level warm-started from and with the events of the previous one."""
+    out, events, guess = [], None, None
+    for level in range(levels):
+        start = time.perf_counter()
+        fit = solve_fitted(problem, base, level, d=d, grading=grading, guess=guess, events=events)
+        events, guess = fit.events, fit.solution
+        out.append(RadauLevel(level, fit.solution.mesh.elements, fit.solution.objective,
+                              fit.solution.integral("energy"), fit.events, fit.iterations,
+                              time.perf_counter() - start, fit.solution))
+    return out
+
+
+def event_error_bars(levels: list[RadauLevel]) -> list[dict]:
+    """The events of the finest level with the shift from the level before as error bar
+    (None where the two levels do not have the same events)."""
+    fine, coarse = levels[-1].events, levels[-2].events
+    same = [(e.kind, e.joint) for e in fine] == [(e.kind, e.joint) for e in coarse]
+    return [{"kind": e.kind, "joint": e.joint + 1, "t": e.t, "error": abs(e.t - c.t) if same else None}
+            for e, c in zip(fine, coarse if same else fine)]
+
+
+def richardson_bounds(values, orders) -> tuple[float, float]:
+    """The Richardson limits of a doubled-grid sequence with the smallest and the largest of the
+    observed ``orders``: their spread is the error bar of the extrapolation."""
+    limits = sorted(richardson(values, p) for p in orders)
+    return limits[0], limits[-1]

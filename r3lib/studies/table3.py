@@ -152,6 +152,20 @@ def solve_time_motion(name: str, grids=PAPER_GRIDS) -> Motion:
     )
 
 
+def two_method_power(hs: Motion, radau, hs_limit: float, rtol: float = 1e-8) -> Motion:
+    """The power row from two independent direct methods (issue 17): the Radau IIA solution
+    ``radau`` (a :class:`~r3lib.collocation.radau.RadauSolution`, its J3 and cross integral by the
+    quadrature R2), accepted only if its J3 agrees with the Hermite-Simpson grid limit
+    ``hs_limit`` to ``rtol`` relative; raises ValueError otherwise.  ``hs`` is the Hermite-Simpson
+    motion (its trajectory stays the row's trajectory)."""
+    gap = abs(radau.objective / hs_limit - 1.0)
+    if gap > rtol:
+        raise ValueError(f"Radau J3 = {radau.objective:.10g} and the Hermite-Simpson limit {hs_limit:.10g} differ "
+                         f"by {gap:.1e} relative (> {rtol:g}): no two-method value")
+    return Motion(hs.name, hs.problem, "Radau + Hermite-Simpson", hs.tf, radau.integrals(), hs.t, hs.x, hs.u,
+                  {**hs.details, "hs_limit": hs_limit, "relative_gap": gap})
+
+
 def solve_power_collocation(grids=POWER_GRIDS) -> Motion:
     """The minimum-power motion by collocation on ``grids`` (as the paper: J3 by collocation only)."""
     sols = refine(row_problem(ROWS[3]), grids)
