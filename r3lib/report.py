@@ -75,7 +75,8 @@ def _table3() -> list[Result]:
             if k == 0 and name in ("minimum energy", "minimum power"):
                 continue  # prescribed, not a result
             if name == "minimum power":
-                note = "the paper's collocation is not converged" if k == optimum else "neither is converged"
+                note = ("the paper's collocation is not converged" if k == optimum
+                        else "the paper's value is too low; ours is known to about 4 digits")
             else:
                 note = "" if k == optimum else "the paper's value is too low"
             star = " *" if k == optimum else ""
