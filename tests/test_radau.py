@@ -103,3 +103,14 @@ def test_cli_power_hybrid_carries_the_radau_cross_check(tmp_path, monkeypatch):
     assert abs(block["relative_difference"]) > 1e-5  # 21 points are far from converged
     assert cli.main(args[:-2] + ["--no-cross-check", "--json", str(out)]) == 0
     assert "cross_check" not in json.loads(out.read_text())
+
+
+def test_radau_mesh_figure_draws_the_elements_and_one_line_per_event():
+    from r3lib.plots.objectives import radau_mesh_figure
+
+    mesh = event_mesh([Event("junction", 0, 0.1), Event("singular", 2, 0.4)], TF, base=10, grading=2)
+    fig = radau_mesh_figure(mesh.tau * TF, [{"kind": "junction", "t": 0.1}, {"kind": "singular", "t": 0.4}])
+    ax = fig.axes[0]
+    (elements,) = [line for line in ax.lines if line.get_gid() == "elements"]
+    assert len(elements.get_xdata()) == mesh.elements
+    assert len(ax.lines) == 3 and ax.get_yscale() == "log"

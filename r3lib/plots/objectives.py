@@ -156,3 +156,21 @@ def crossings_figure(sol, crossings: Sequence[float], joint: int = 2, half_width
         axes[0, col].set_title(f"zero of $\\dot q_{joint + 1}$ at t = {t_c:.5f} s")
         axes[-1, col].set_xlabel(r"$(t - t_c)$ [ms]")
     return fig
+
+
+EVENT_COLORS = {"junction": "C0", "zero": "C2", "singular": "C3"}
+"""Colours of the event kinds of :mod:`r3lib.collocation.radau_events` in :func:`radau_mesh_figure`."""
+
+
+def radau_mesh_figure(boundaries: np.ndarray, events: Sequence[dict]) -> Figure:
+    """Element lengths of a fitted Radau mesh against time (log scale), with vertical lines at the
+    events (dicts with 'kind' and 't', as :func:`r3lib.studies.power.event_error_bars` gives them)."""
+    fig = Figure(figsize=(7.5, 3.2), layout="constrained")
+    ax = fig.subplots()
+    ax.semilogy(boundaries[:-1], np.diff(boundaries), ".", ms=2, color="0.2", gid="elements")
+    for ev in events:
+        ax.axvline(ev["t"], lw=0.6, color=EVENT_COLORS[ev["kind"]])
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("element length [s]")
+    ax.set_title(r"blue: junctions, green: $\dot q_i = 0$ on a saturated arc, red: the singular point", fontsize=9)
+    return fig
