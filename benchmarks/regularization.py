@@ -34,7 +34,7 @@ def main(seconds: float, epsilon_min: float) -> None:
     rows = [(f"{eps:.3e}", f"{tf:.10f}", f"{e:.5f}", f"{lo:.8f}", f"{hi - lo:.2e}", s.structure.ns, s.iterations,
              f"{s.seconds:.1f}") for (eps, tf, e, lo, hi), s in zip(steps.rows(), steps.solutions)]
     print(tabulate(rows, ["epsilon", "tf [s]", "E", "t_min >=", "bracket width [s]", "switching points",
-                          "Newton iterations", "seconds (last solve)"]))
+                          "Newton iterations", "seconds (last solve)"], disable_numparse=True))
     print(f"{len(steps.solutions)} certified steps in {time.perf_counter() - start:.0f} s; {steps.stopped}")
 
 
