@@ -97,7 +97,8 @@ def run_one(m: dict, objective: str, tf: float | None) -> dict:
                "reason": outcome.reason}
         if outcome.regularized is not None:
             reg = outcome.as_dict()["regularized"]
-            row.update(regularized_certified=reg["certified"], t_min_bracket=reg.get("t_min_bracket"))
+            row.update(regularized_certified=reg["certified"], t_min_bracket=reg.get("t_min_bracket"),
+                       regularized_reason=reg.get("reason"))
     except (ConvergenceError, ValueError) as err:
         row = {"class": f"no result: {type(err).__name__}", "certified": False, "reason": str(err)}
     return {**m, "objective": objective, "seconds": time.perf_counter() - start, **row}
