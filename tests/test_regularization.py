@@ -116,6 +116,8 @@ def test_empty_arcs_are_dropped_and_alike_neighbours_merge():
     assert [(a.side, a.end) for a in arcs] == [(1, pytest.approx(0.29)), (-1, 0.5)]
     Structure(tuple(arcs) + tuple(rg._without_empty_arcs([("free", 0)], [0.0, 0.5], j)[0] for j in (2, 3)), 0.5,
               "regularized")
+    arcs = rg._without_empty_arcs([("free", 0), ("control-bound", 1)], [0.0, 0.52, 0.5], 3)
+    assert [(a.kind, a.start, a.end) for a in arcs] == [("free", 0.0, 0.5)]  # the last arc dropped: still ends at tf
 
 
 def test_cli_regularized_needs_epsilon(capsys):

@@ -163,6 +163,7 @@ def _without_empty_arcs(kinds: list[tuple[str, int]], bounds: list[float], joint
     """Arcs of one joint from their (kind, side) and boundary times, those of non-positive length
     dropped: their neighbours meet in the dropped arc's middle and merge when of the same kind."""
     kinds, bounds = list(kinds), list(bounds)
+    start, end = bounds[0], bounds[-1]
     while len(kinds) > 1:
         lengths = np.diff(bounds)
         k = int(np.argmin(lengths))
@@ -171,7 +172,7 @@ def _without_empty_arcs(kinds: list[tuple[str, int]], bounds: list[float], joint
         mid = 0.5 * (bounds[k] + bounds[k + 1])
         del kinds[k]
         bounds[k : k + 2] = [mid]
-        bounds[0], bounds[-1] = 0.0, bounds[-1]
+        bounds[0], bounds[-1] = start, end  # a dropped first or last arc does not move 0 or tf
         if 0 < k < len(kinds) and kinds[k - 1] == kinds[k]:  # the neighbours are alike: one arc
             del kinds[k]
             del bounds[k]
