@@ -24,6 +24,15 @@ OBJECTIVES = {
 """The objectives; 'regularized' is not the paper's: it makes the minimum-time controls unique
 (issue 12), and its limit epsilon -> 0 is the least-energy motion among the fastest ones."""
 
+FREE_TF_OBJECTIVES = ("time", "regularized")
+"""The objectives with a free final time (eq. 25: H(tf) = -1)."""
+
+
+def integral_of(objective: str) -> str:
+    """The integral the state x7 of eq. 14 carries for an objective: its own, 'energy' for the
+    regularized objective (whose cost is then tf + epsilon x7(tf))."""
+    return "energy" if objective == "regularized" else objective
+
 PAPER_Q0 = (0.0, -1.5, 0.0)
 """Initial angles of the paper's quarter rotation, eq. 27 [rad]."""
 
@@ -153,13 +162,12 @@ class Problem:
     @property
     def free_tf(self) -> bool:
         """Whether tf is free (J1 and the regularized J1 + epsilon J2) rather than prescribed."""
-        return self.objective in ("time", "regularized")
+        return self.objective in FREE_TF_OBJECTIVES
 
     @property
     def integral(self) -> str:
-        """The integral the state x7 of eq. 14 carries: the objective's own, 'energy' for the
-        regularized objective (whose cost is then tf + epsilon x7(tf))."""
-        return "energy" if self.objective == "regularized" else self.objective
+        """The integral the state x7 of eq. 14 carries (:func:`integral_of`)."""
+        return integral_of(self.objective)
 
     @property
     def energy_weights(self) -> tuple[float, float, float]:

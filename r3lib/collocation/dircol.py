@@ -17,7 +17,7 @@ import casadi as ca
 import numpy as np
 
 from ..model import casadi_functions, drive_matrix, integrand
-from ..problem import Problem
+from ..problem import FREE_TF_OBJECTIVES, Problem, integral_of
 from ..codecache import compile_functions
 from .solve import RawSolution, costate_estimates, evaluate_ode, hermite_states, solve_transcription
 from .transcription import NLP_SOLVERS, Transcription, interval_functions, normalized_grid, transcribe
@@ -157,9 +157,7 @@ def robot_transcription(
     solve time, so one NLP serves every maneuver with this objective and grid
     (and, for the regularized objective tf + epsilon x7(tf), this epsilon).
     """
-    regularized = objective == "regularized"
-    integral = "energy" if regularized else objective  # what x7 carries (Problem.integral)
-    free_tf = objective in ("time", "regularized")
+    integral, free_tf = integral_of(objective), objective in FREE_TF_OBJECTIVES
     return transcribe(
         robot_ode(integral, weights),
         np.array(tau),
@@ -170,7 +168,7 @@ def robot_transcription(
         max_iter=max_iter,
         interval=robot_interval_functions(integral, compiled, weights),
         nlp_solver=nlp_solver,
-        regularization=epsilon if regularized else None,
+        regularization=epsilon if objective == "regularized" else None,
     )
 
 

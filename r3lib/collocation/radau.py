@@ -32,8 +32,9 @@ import casadi as ca
 import numpy as np
 
 from ..errors import ConvergenceError
-from ..model import casadi_functions, integrand
+from ..model import integrand
 from ..problem import Problem
+from .dircol import robot_ode
 
 NQ, NX, NU = 3, 7, 3
 """Joints; states (q, qd, x7) of eqs. 12-14; controls."""
@@ -129,17 +130,9 @@ class RadauMesh:
 
 
 @functools.lru_cache(maxsize=None)
-def robot_ode(objective: str) -> ca.Function:
-    """f(x, u, m_L) of eqs. 13-14 (x = (q, qd, x7), load m_L a parameter), from the model's CasADi functions."""
-    f = casadi_functions()
-    x, u, ml = ca.SX.sym("x", NX), ca.SX.sym("u", NU), ca.SX.sym("mL")
-    rhs = ca.vertcat(x[NQ:2 * NQ], f.qdd(x[:NQ], x[NQ:2 * NQ], u, ml), integrand(objective, x[NQ:2 * NQ], u))
-    return ca.Function(f"radau_{objective}", [x, u, ml], [rhs])
-
-
-@functools.lru_cache(maxsize=None)
 def _control_jacobian(objective: str) -> ca.Function:
-    """(x, u, m_L) -> (df/du)^T, (3, 7), of :func:`robot_ode`."""
+    """(x, u, m_L) -> (df/du)^T, (3, 7), of the robot's ODE f(x, u, m_L) (eqs. 13-14,
+    :func:`~r3lib.collocation.dircol.robot_ode`: the problem statement, not its discretization)."""
     x, u, ml = ca.SX.sym("x", NX), ca.SX.sym("u", NU), ca.SX.sym("mL")
     return ca.Function("fu", [x, u, ml], [ca.jacobian(robot_ode(objective)(x, u, ml), u).T])
 

@@ -54,6 +54,11 @@ def _l1_change(a: CollocationSolution, b: CollocationSolution) -> tuple[float, f
     return tuple(float(np.trapezoid(np.abs(a.u[:, j] - np.interp(s, b.t / b.tf, b.u[:, j])), s)) for j in range(3))
 
 
+def _refined_to(problem: Problem, grid: int) -> CollocationSolution:
+    """The paper's grid refinement continued to ``grid`` points, its last solution."""
+    return refine(problem, [g for g in PAPER_GRIDS if g < grid] + [grid])[-1]
+
+
 def epsilon_chain(problem: Problem, grid: int = 321, epsilons=EPSILONS, joints=None) -> list[ChainStep]:
     """Regularized collocation solutions of a minimum-time ``problem`` on ``grid`` points for the
     decreasing ``epsilons``, regularizing ``joints`` (1-based; None for all three).  The first
@@ -61,8 +66,7 @@ def epsilon_chain(problem: Problem, grid: int = 321, epsilons=EPSILONS, joints=N
     steps, guess = [], None
     for eps in epsilons:
         reg = regularized(problem, eps).with_(regularized_joints=joints)
-        sol = (refine(reg, [g for g in PAPER_GRIDS if g < grid] + [grid])[-1] if guess is None
-               else solve_collocation(reg, grid, guess=guess))
+        sol = _refined_to(reg, grid) if guess is None else solve_collocation(reg, grid, guess=guess)
         change = (np.nan,) * 3 if guess is None else _l1_change(sol, guess)
         steps.append(ChainStep(float(eps), sol, change))
         guess = sol
@@ -92,5 +96,5 @@ def joint_diagnosis(problem: Problem, joint: int, grid: int = 321, epsilons=EPSI
     """Regularize ``joint`` alone along ``epsilons`` and compare with the minimum time on ``grid``
     (computed unless ``t_min`` is given)."""
     if t_min is None:
-        t_min = float(refine(problem, [g for g in PAPER_GRIDS if g < grid] + [grid])[-1].tf)
+        t_min = float(_refined_to(problem, grid).tf)
     return Diagnosis(joint, t_min, epsilon_chain(problem, grid, epsilons, joints=(joint,)))
