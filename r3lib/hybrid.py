@@ -101,6 +101,9 @@ def hybrid(problem: Problem, grids=PAPER_GRIDS, nodes: int = 15, tolerances: Tol
     out = HybridResult(problem, list(sols), estimated, result, None)
     if problem.objective == "time" and estimated.has_singular_arcs:
         out.cross_check_note = "no adjoint-free cross-check: singular controls follow from the adjoints"
+    elif problem.objective == "time" and estimated.has_cruise_arcs:
+        out.cross_check_note = ("no adjoint-free cross-check: on a cruise the free joints' motion follows from the "
+                                "second criterion, not from the state equations and the switching times")
     elif problem.objective == "time":
         try:
             out.cross_check = solve_switching_times(problem, estimated, options)
@@ -172,10 +175,21 @@ ANGLE_ARC_TOLERANCES = replace(Tolerances(), angle_touch=1)
 reader takes up to ``Tolerances.angle_touch`` grid points on the bound for a touch point (tried
 first), this one any run of two or more points for an angle-bound arc.  The verification decides."""
 
-READER_TOLERANCES = (Tolerances(), BRIDGING_TOLERANCES, ANGLE_ARC_TOLERANCES)
+CRUISE_SWITCHING = 0.02
+"""The reader's cruise test (``Tolerances.cruise``): on a velocity-bound arc of joint c the other
+joints' switching function estimates stay below this share of their largest magnitude
+(:mod:`r3lib.indirect.cruise`: on a cruise they vanish; on the maneuvers met they are below 0.5 %
+there, and above 5 % where a neighbour is on a bang arc)."""
+
+CRUISE_TOLERANCES = tuple(replace(tol, cruise=CRUISE_SWITCHING) for tol in (Tolerances(), BRIDGING_TOLERANCES))
+"""The default and the bridging reader with long velocity-bound arcs whose neighbours' switching
+functions vanish read as cruises (:mod:`r3lib.indirect.cruise`)."""
+
+READER_TOLERANCES = (Tolerances(), BRIDGING_TOLERANCES, *CRUISE_TOLERANCES, ANGLE_ARC_TOLERANCES)
 """The structure hypotheses tried on every mesh, in order: the default reader, then the one that
-bridges Remark 4's oscillations of qd on a velocity-bound arc, then short angle-bound runs read as
-arcs (a hypothesis that reads the same arcs as an earlier one is not tried again)."""
+bridges Remark 4's oscillations of qd on a velocity-bound arc, then both with cruises, then short
+angle-bound runs read as arcs (a hypothesis that reads the same arcs as an earlier one is not tried
+again)."""
 
 SINGULAR_CONTROL_TOLERANCE = 1e-2
 """Relative distance to u_max that the first singular hypothesis counts as saturated.  Where a
@@ -258,7 +272,11 @@ class Outcome:
         value = f"tf = {self.tf:.10f} s" if name == "time" else f"{name} = {self.objective:.10g} (tf = {self.tf:g} s)"
         if self.certified:
             sh = self.result.shooting
-            return f"certified: {value}; {sh.structure.ns} switching points, {sh.iterations} Newton iterations"
+            chosen = "".join(f"; joints {', '.join(map(str, c['joints']))} chosen by the second criterion (least "
+                             f"energy) on [{c['interval'][0]:.4f}, {c['interval'][1]:.4f}] s while joint "
+                             f"{c['riding_joint']} rides its velocity bound" for c in sh.second_criterion())
+            return (f"certified: {value}; {sh.structure.ns} switching points, {sh.iterations} Newton iterations"
+                    + chosen)
         line = f"uncertified: {value} from collocation on {self.finest.stats.grid} points; reason: {self.reason}"
         if self.regularized is not None and self.regularized.certified:
             lo, hi = bracket(self.regularized.result.shooting)
@@ -272,6 +290,7 @@ def _reader_label(tol: Tolerances) -> str:
     plain = Tolerances()
     words = (["bridging reader"] if (tol.gap_points, tol.gap_depth, tol.state) != (plain.gap_points, plain.gap_depth,
                                                                                    plain.state) else []) + \
+        (["cruises"] if tol.cruise else []) + \
         (["short angle-bound runs as arcs"] if tol.angle_touch != plain.angle_touch else []) + \
         (["singular arcs"] if tol.singular else []) + \
         ([f"saturated within {tol.control:g}"] if tol.control != Tolerances().control else [])

@@ -7,6 +7,7 @@ From a :class:`~r3lib.indirect.structure.Structure` the necessary conditions of
   lengths T_k of the intervals between consecutive switching points (so tf and
   the switching times); a jump parameter nu for every entry into a velocity
   bound and every touch point, two (nu1, nu2) for every entry into an angle bound;
+  the free joints' states at the end of every cruise;
 * conditions F(z) = 0: matching of the trajectory at every node (with the jump
   lambda+ = lambda- - nu dS/dx at entries and touch points), the junction conditions of every
   switching point, x(tf) = xf, and H(tf) = -1 (free tf, eq. 25) or
@@ -26,6 +27,12 @@ W~_i(t1-) (u_i+ - u_i-)) and the jump lambda(t1+) = lambda(t1-) - nu1 grad_x S_i
 (:func:`~r3lib.indirect.conditions.angle_entry_jump`): three conditions for t1, nu1, nu2; then
 eta_i(t1+) = nu2.  At the exit t2 lambda is continuous and eta_i(t2-) = 0, the same condition as
 W_i(t2) = 0 (H continuous, since W~_i = W_i + 2 q_i B_ii eta_i = 0 on the arc): one condition for t2.
+
+Cruises (minimum time, :mod:`~r3lib.indirect.cruise`): one joint rides its velocity bound while the
+other two are free.  At its entry the conditions lambda_F(t1-) = 0 join the velocity entry's (four,
+two per free joint); at its exit the free joints' states x_F(t2+) are unknowns of z (four).  On the
+cruise the shooting integrates the riding joint and the adjoints only; the free joints' motion is
+the second criterion's, computed after Newton.
 
 Junctions for minimum time (H linear in u): tangency and W~_i = 0 at an entry,
 eta_i = 0 at an exit, W~_j = 0 at a bang-bang switch, W~_j = dW~_j/dt = 0 at the
@@ -49,6 +56,7 @@ from ..errors import StructureError
 from ..problem import Problem
 from . import conditions as cond
 from .integrators import NXL, CvodesOptions, compile_laws, segment_integrator
+from .cruise import cruise_joints, free_slots
 from .structure import TOUCH_KINDS, Event, Structure
 
 
@@ -69,6 +77,8 @@ class Layout:
     segments: tuple[Segment, ...]
     entries: tuple[int, ...]  # indices into structure.events of the jump nu's: velocity entries and touch points
     # once, angle entries twice (nu1 of grad S, then nu2 of grad S^(1))
+    cruises: tuple[int, ...] = ()  # indices into structure.events of the exits of the cruises: each carries the
+    # free joints' states x_F(t2+) as unknowns (r3lib.indirect.cruise), 2 per free joint
 
     @property
     def n_segments(self) -> int:
@@ -94,8 +104,19 @@ class Layout:
         return slice(start, start + len(self.entries))
 
     @property
+    def cruise_states(self) -> slice:
+        """x_F(t2+) of every cruise (:mod:`r3lib.indirect.cruise`, CRUISE_UNKNOWNS each)."""
+        start = self.nus.stop
+        return slice(start, start + CRUISE_UNKNOWNS * len(self.cruises))
+
+    def cruise_end(self, event: int) -> slice:
+        """The entries of z holding x_F(t2+) of the cruise that event ``event`` ends."""
+        start = self.cruise_states.start + CRUISE_UNKNOWNS * self.cruises.index(event)
+        return slice(start, start + CRUISE_UNKNOWNS)
+
+    @property
     def size(self) -> int:
-        return self.nus.stop
+        return self.cruise_states.stop
 
     @property
     def nodes(self) -> int:
@@ -110,6 +131,7 @@ class Layout:
             w[self.node(s)] = np.r_[np.full(6, 1e-3), np.full(6, 1e-4)]
         w[self.lengths] = 1e-4
         w[self.nus] = 1e-6
+        w[self.cruise_states] = 1e-3
         return w
 
     def node_times(self, lengths: np.ndarray) -> np.ndarray:
@@ -198,7 +220,30 @@ def make_layout(problem: Problem, structure: Structure, nodes: int = 15, node_ti
         parts = [[1.0 / m] * m for m in counts]
     segments = tuple(Segment(k, f, laws[k]) for k, fr in enumerate(parts) for f in fr)
     entries = tuple(i for i, e in enumerate(structure.events) if e.kind in JUMPS for _ in range(multipliers(e)))
-    return Layout(structure, segments, entries)
+    cruises = tuple(i for i in range(len(structure.events)) if cruise_change(laws, i) == "exit")
+    return Layout(structure, segments, entries, cruises)
+
+
+CRUISE_UNKNOWNS = 4
+"""x_F(t2+) of a cruise: q and qd of its two free joints (:mod:`r3lib.indirect.cruise`)."""
+
+
+def cruise_change(laws: list, i: int) -> str | None:
+    """'entry' if event i starts a cruise (the laws after it have cruising joints, those before it
+    none), 'exit' if it ends one, else None."""
+    before, after = "cruise" in laws[i], "cruise" in laws[i + 1]
+    return "entry" if after and not before else "exit" if before and not after else None
+
+
+def _cruise_slots(law) -> list[int]:
+    """Indices into x (and, shifted by 6, into lambda) of the free joints' states on a cruise law."""
+    return free_slots(cruise_joints(law)[1])
+
+
+def _with_slots(y, slots: list[int], values) -> ca.MX:
+    """y with the entries ``slots`` replaced by ``values`` (a vector of their length)."""
+    parts = [values[slots.index(i)] if i in slots else y[i] for i in range(y.numel())]
+    return ca.vertcat(*parts)
 
 
 # --------------------------------------------------------------------------
@@ -316,6 +361,13 @@ def build_residual(problem: Problem, layout: Layout, cvodes: CvodesOptions = Cvo
             y_plus = (_entry_jump(event, y_end, nus[first : first + multipliers(event)])
                       if event.kind in JUMPS else y_end)
             res += _junction_residuals(problem, event, laws[seg.interval], laws[seg.interval + 1], y_end, y_plus)
+            change = cruise_change(laws, seg.interval)
+            if change == "entry":  # lambda_F(t1-) = 0 (the free joints' states at t1 are free)
+                res += [y_end[cond.NX + i] for i in _cruise_slots(laws[seg.interval + 1])]
+            elif change == "exit":  # x_F(t2+) are unknowns, lambda_F(t2+) = 0
+                slots = _cruise_slots(laws[seg.interval])
+                y_plus = _with_slots(y_plus, slots + [cond.NX + i for i in slots],
+                                     ca.vertcat(z[layout.cruise_end(seg.interval)], ca.MX.zeros(len(slots))))
             y_end = y_plus
         if s + 1 < layout.n_segments:
             y = z[layout.node(s + 1)]

@@ -59,9 +59,11 @@ import numpy as np
 
 from ..model import integrand
 from ..problem import OBJECTIVES, Problem
+from .cruise import cruise_expressions
 from .families import NX, ParametricProblem, parametric, split_dynamics
 
-JOINT_LAWS = ("bang+", "bang-", "velocity+", "velocity-", "angle+", "angle-", "stationary", "clip", "singular")
+JOINT_LAWS = ("bang+", "bang-", "velocity+", "velocity-", "angle+", "angle-", "stationary", "clip", "singular",
+              "cruise")
 """The control laws a joint can follow on an arc."""
 
 NY = 2 * NX + 2
@@ -82,7 +84,7 @@ def law_side(entry: str) -> int:
 
 
 def law_kind(entry: str) -> str:
-    """'bang', 'velocity', 'angle', 'stationary', 'clip' or 'singular'."""
+    """'bang', 'velocity', 'angle', 'stationary', 'clip', 'singular' or 'cruise'."""
     return entry.rstrip("+-")
 
 
@@ -318,17 +320,26 @@ def quadratures(x, u):
     return ca.vertcat(integrand("energy", x[3:], u), integrand("power", x[3:], u))
 
 
+def _arc_expressions(problem: ParametricProblem, law: tuple[str, str, str], x, lam) -> dict:
+    """u, eta, x', lambda', H, W and W~ of an arc (eqs. 13, 20, 21, 24); a cruise law's come from
+    :func:`~r3lib.indirect.cruise.cruise_expressions`."""
+    if "cruise" in law:
+        return cruise_expressions(problem, law, x, lam)
+    u, eta = _solve_controls(problem, law, x, lam)
+    us = ca.SX.sym("us", 3)
+    xdot, lamdot = flow_expr(problem, law, x, lam, u, eta)
+    return {"u": u, "eta": eta, "xdot": xdot, "lamdot": lamdot, "h": hamiltonian_expr(problem, law, x, u, lam, eta),
+            "w": ca.mtimes(split_dynamics(x, problem.load)[1].T, lam[3:6]),
+            "w_tilde": ca.substitute(ca.gradient(hamiltonian_expr(problem, law, x, us, lam, eta), us), us, u)}
+
+
 @parametric
 def _arc_function_list(problem: ParametricProblem, law: tuple[str, str, str]) -> list[ca.Function]:
     """rhs, controls, H and W of :class:`ArcFunctions` as Functions of (y, d)."""
     y, d = ca.SX.sym("y", NY), problem.d
     x, lam = y[:NX], y[NX : 2 * NX]
-    u, eta = _solve_controls(problem, law, x, lam)
-    us = ca.SX.sym("us", 3)
-    xdot, lamdot = flow_expr(problem, law, x, lam, u, eta)
-    h = hamiltonian_expr(problem, law, x, u, lam, eta)
-    w = ca.mtimes(split_dynamics(x, problem.load)[1].T, lam[3:6])
-    w_tilde = ca.substitute(ca.gradient(hamiltonian_expr(problem, law, x, us, lam, eta), us), us, u)
+    e = _arc_expressions(problem, law, x, lam)
+    u, eta, xdot, lamdot, h, w, w_tilde = (e[k] for k in ("u", "eta", "xdot", "lamdot", "h", "w", "w_tilde"))
     return [
         ca.Function("rhs", [y, d], [ca.vertcat(xdot, lamdot, quadratures(x, u))], ["y", "d"], ["ydot"]),
         ca.Function("controls", [y, d], [u, eta], ["y", "d"], ["u", "eta"]),

@@ -12,6 +12,8 @@ import numpy as np
 from ..problem import Problem
 from . import conditions as cond
 from .bvp import Layout
+from .cruise import cruise_joints, free_slots
+from .integrators import segment_integrator
 from .structure import Structure
 
 
@@ -161,7 +163,28 @@ def initial_guess(problem: Problem, layout: Layout, sol) -> np.ndarray:
             z[layout.nus][n] = arc_nus[events[i].after.start][layout.entries[:n].count(i)]
         else:
             z[layout.nus][n] = eta[k, j] if events[i].kind == "entry" else touch_nu(sol, events[i].kind, j, k)
+    for i in layout.cruises:
+        _cruise_guess(problem, layout, sol, lam, z, i, times)
     return z
+
+
+def _cruise_guess(problem: Problem, layout: Layout, sol, lam: np.ndarray, z: np.ndarray, i: int,
+                  times: np.ndarray) -> None:
+    """x_F(t2+) of the cruise that event i ends from the collocation, and the node values inside
+    the cruise integrated from y(t1+) (x and the BDD adjoints of the collocation, lambda_F = 0)
+    with the BVP's cruise law (:func:`~r3lib.indirect.cruise.cruise_expressions`)."""
+    events = layout.structure.events
+    t1, t2 = events[i - 1].time, events[i].time  # a cruise is one interval: no event inside
+    law = layout.structure.interval_laws()[i]
+    slots = free_slots(cruise_joints(law)[1])
+    z[layout.cruise_end(i)] = sol.state([t2])[0, slots]
+    y1 = np.r_[sol.state([t1])[0, : cond.NX], [np.interp(t1, sol.t, lam[:, k]) for k in range(cond.NX)]]
+    y1[[cond.NX + k for k in slots]] = 0.0
+    for s, seg in enumerate(layout.segments):
+        if s > 0 and seg.interval == i:  # the first node of the cruise holds y(t1+) itself
+            fraction = (times[s] - t1) / (t2 - t1)
+            z[layout.node(s)] = y1 if fraction < 1e-9 else \
+                np.array(segment_integrator(problem, law, fraction)(x0=y1, p=t2 - t1)["xf"]).ravel()
 
 
 def touch_nu(sol, kind: str, joint: int, k: int) -> float:

@@ -104,10 +104,10 @@ def _source_key() -> str:
     equations.  The compiled libraries are named after it and the function's name (which names
     the family and the law), so no function is serialized to find its library; a subclass of
     Problem (its running cost is its own code) is keyed by its serialized function instead."""
-    from . import conditions, families, state_arcs
+    from . import conditions, cruise, families, state_arcs
     from .. import problem
     from ..model import body_data, robot
-    modules = (problem, families, conditions, state_arcs, robot, body_data)  # robot: the integrands; body_data: D
+    modules = (problem, families, conditions, cruise, state_arcs, robot, body_data)  # robot: the integrands; body_data: D
     sources = [Path(m.__file__).read_text(encoding="utf-8") for m in modules]
     return digest(model_key(), Path(__file__).read_text(encoding="utf-8"), *sources)
 

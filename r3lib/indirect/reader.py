@@ -20,101 +20,12 @@ which start Newton closer to the solution.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 
 from ..errors import StructureError
+from .cruise import cruise_runs
+from .grid_runs import BRIDGING_TOLERANCES, Tolerances, constrained_runs, true_runs  # noqa: F401 (the API)
 from .structure import TOUCH_KINDS, Arc, Structure, Touch
-
-
-@dataclass(frozen=True)
-class Tolerances:
-    """Tolerances of :func:`read_structure`.
-
-    state : relative distance to a state bound that counts as on it (IPOPT
-        leaves qd about 1e-7 inside an active bound).
-    gap_points, gap_depth : interior grid points of a constrained arc where the
-        collocation state leaves the bound (the oscillation of Remark 4) are
-        bridged if there are at most ``gap_points`` in a row and none is farther
-        than ``gap_depth`` (relative) from the bound.
-    control : relative distance to u_max that counts as saturated.
-    angle_touch : read a minimum-time q_i on its angle bound at up to this many consecutive
-        grid points as a touch point (an 'angle-touch' event at the point nearest the bound);
-        a longer run is an angle-bound arc.
-    singular : read a minimum-time control that lies inside its bounds at two or more
-        consecutive grid points as a singular arc (else that is refused); single saturated
-        grid points between such runs are bridged (the collocation's control rings on a
-        singular arc, as it oscillates on a constrained one, Remark 4).
-    """
-
-    state: float = 1e-5
-    gap_points: int = 2
-    gap_depth: float = 0.05
-    control: float = 1e-3
-    angle_touch: int = 3
-    singular: bool = False
-
-
-BRIDGING_TOLERANCES = Tolerances(gap_points=8, gap_depth=1e-3)
-"""Second try of the structure reader (the trade-off, :mod:`r3lib.hybrid`): close to the minimum time
-the collocation's qd leaves an active bound by 1e-5 to 3e-4 (relative) for up to 5 grid points
-in a row (Remark 4), which the default reader takes for two arcs with a free arc between."""
-
-
-def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
-    """Index ranges [i, k] (inclusive) of consecutive True entries."""
-    runs, start = [], None
-    for i, m in enumerate(mask):
-        if m and start is None:
-            start = i
-        if not m and start is not None:
-            runs.append((start, i - 1))
-            start = None
-    if start is not None:
-        runs.append((start, len(mask) - 1))
-    return runs
-
-
-def _bridge(runs: list[tuple[int, int]], closeness: np.ndarray, tol: Tolerances) -> list[tuple[int, int]]:
-    """Merge runs separated by short shallow gaps (Remark 4 oscillations)."""
-    merged: list[tuple[int, int]] = []
-    for run in runs:
-        if merged:
-            gap = range(merged[-1][1] + 1, run[0])
-            if len(gap) <= tol.gap_points and all(closeness[k] <= tol.gap_depth for k in gap):
-                merged[-1] = (merged[-1][0], run[1])
-                continue
-        merged.append(run)
-    return merged
-
-
-def constrained_runs(values: np.ndarray, bound: float, tol: Tolerances, what: str,
-                     t: np.ndarray | None = None, touches: bool = False,
-                     touch_points: int = 1) -> list[tuple[int, int, int]]:
-    """Grid-index ranges (first, last, side) where |values| is on ``bound``.
-
-    A bound met at a single grid point (at up to ``touch_points`` consecutive ones) is a
-    touch point: returned as (k, k, side), k the point nearest the bound, if ``touches``;
-    at a single grid point without ``touches`` a StructureError.  Raises StructureError for
-    a bound met at the first or last grid point (the end points are fixed inside).
-    """
-    dist = (bound - np.abs(values)) / bound
-    out = []
-    for side in (1, -1):
-        on = (dist <= tol.state) & (np.sign(values) == side)
-        closeness = np.where(np.sign(values) == side, dist, np.inf)
-        for a, b in _bridge(_runs(on), closeness, tol):
-            if a == b and not (touches and 0 < a < len(values) - 1):
-                raise StructureError(f"{what} touches its bound at a single grid point {a}: a touch point",
-                                     () if t is None else (t[a],))
-            if a == 0 or b == len(values) - 1:
-                raise StructureError(f"{what} is on its bound at an end point of the motion",
-                                     () if t is None else (t[a], t[b]))
-            if touches and b - a < touch_points:
-                a = b = a + int(np.argmax(np.abs(values[a : b + 1])))
-            out.append((a, b, side))
-    return sorted(out)
 
 
 def _check_separation(runs: list[tuple[int, int, int]], what: str) -> None:
@@ -184,7 +95,7 @@ def _bang_through_touches(sat: np.ndarray, touches) -> np.ndarray:
     """A touch point keeps the bang control on both sides (the law does not change there): the
     unsaturated grid points at and next to it take the sign of the saturated point before them."""
     sat = sat.copy()
-    for a, b in _runs(sat == 0):
+    for a, b in true_runs(sat == 0):
         if a > 0 and any(a - 1 <= k <= b for k in touches):  # the run holds k or starts right after it
             sat[a : b + 1] = sat[a - 1]
     return sat
@@ -204,10 +115,10 @@ def _singular_segments(t, sat, lo, hi, t_end, joint, last: int) -> list[Arc]:
     t = 0 or tf.
     """
     labels = np.array(sat[lo : hi + 1], dtype=int)
-    for a, b in _runs(labels == 0):
+    for a, b in true_runs(labels == 0):
         if b > a:
             labels[a : b + 1] = SINGULAR
-    for a, b in _runs(labels != SINGULAR):
+    for a, b in true_runs(labels != SINGULAR):
         if a == b and 0 < a < len(labels) - 1:
             labels[a] = SINGULAR
     for k in range(len(labels) - 2, -1, -1):  # an isolated unsaturated point takes the label after it
@@ -253,7 +164,7 @@ def _saturation_segments(t, sat, lo, hi, t_end, joint) -> list[Arc]:
     and refuses it).
     """
     arcs, start = [], t[lo]
-    for a, b in _runs(sat[lo : hi + 1] != 0):
+    for a, b in true_runs(sat[lo : hi + 1] != 0):
         a, b = a + lo, b + lo
         if a == b and lo < a < hi:
             continue
@@ -279,9 +190,11 @@ def touching_state(sol, kind: str, joint: int) -> np.ndarray:
     return sol.x[:, 2 + joint] if kind == "velocity" else sol.x[:, joint - 1]
 
 
-def _joint_arcs(sol, joint: int, tol: Tolerances) -> tuple[list[Arc], list[tuple[int, str]]]:
+def _joint_arcs(sol, joint: int, tol: Tolerances,
+                cruises: tuple = ()) -> tuple[list[Arc], list[tuple[int, str]]]:
     """All arcs of one joint (1..3): state constrained ones from the states, the rest from u;
-    and its touch points (minimum time only) as (grid index, 'velocity' or 'angle')."""
+    and its touch points (minimum time only) as (grid index, 'velocity' or 'angle'); a cruise arc
+    over each of ``cruises`` (grid ranges of another joint's velocity-bound run, :func:`cruise_runs`)."""
     problem = sol.problem
     t, j = sol.t, joint - 1
     time_optimal = problem.objective == "time"
@@ -293,6 +206,9 @@ def _joint_arcs(sol, joint: int, tol: Tolerances) -> tuple[list[Arc], list[tuple
         runs += [(a, b, s, "angle-bound") for a, b, s in
                  constrained_runs(sol.x[:, j], problem.q_max[j], tol, f"q{joint}", t, touches=time_optimal,
                                   touch_points=tol.angle_touch)]
+    mine = [(a, b) for a, b, c in cruises if c != joint]
+    runs = [r for r in runs if not any(a <= r[0] and r[1] <= b for a, b in mine)]  # the cruise's motion is free
+    runs += [(a, b, 0, "cruise") for a, b in mine]
     runs.sort()
     _check_separation([(a, b, s) for a, b, s, _ in runs], f"joint {joint}")
     touches = [(a, kind.split("-")[0]) for a, b, _, kind in runs if a == b]
@@ -327,7 +243,8 @@ def read_structure(sol, tol: Tolerances | None = None) -> Structure:
     StructureError naming what it met when the structure is not clear.
     """
     tol = tol or Tolerances()
-    read = [_joint_arcs(sol, j, tol) for j in (1, 2, 3)]
+    cruises = tuple(cruise_runs(sol, tol))
+    read = [_joint_arcs(sol, j, tol, cruises) for j in (1, 2, 3)]
     per_joint = [arcs for arcs, _ in read]
     touch_points = [(j, k, kind, touching_state(sol, kind, j)) for j, (_, ks) in zip((1, 2, 3), read)
                     for k, kind in ks]
@@ -336,8 +253,13 @@ def read_structure(sol, tol: Tolerances | None = None) -> Structure:
                                    for j, k, kind, v in touch_points))
     touches = tuple(Touch(j, touch_time(sol.t, v, k), int(np.sign(v[k])), kind) for j, k, kind, v in touch_points)
     refined = []
-    for arcs in per_joint:
-        times = [refined_time(sol, a, b) for a, b in zip(arcs[:-1], arcs[1:])]
+    junctions = [[refined_time(sol, a, b) for a, b in zip(arcs[:-1], arcs[1:])] for arcs in per_joint]
+    riding = {a.start: lo for arcs, times in zip(per_joint, junctions) for a, lo in zip(arcs[1:], times)
+              if a.kind == "velocity-bound"}
+    riding |= {a.end: hi for arcs, times in zip(per_joint, junctions) for a, hi in zip(arcs[:-1], times)
+               if a.kind == "velocity-bound"}
+    for arcs, times in zip(per_joint, junctions):
+        times = [riding[b.start] if "cruise" in (a.kind, b.kind) else v for a, b, v in zip(arcs[:-1], arcs[1:], times)]
         bounds = [0.0] + times + [float(sol.tf)]
         if np.any(np.diff(bounds) <= 0):
             k = int(np.argmin(np.diff(bounds)))

@@ -17,11 +17,12 @@ from ..errors import StructureError
 from ..problem import Problem
 from . import conditions as cond
 from .bvp import Layout, build_residual, make_layout
+from .cruise import CRUISE_CRITERION, cruise_joints
 from .guess import initial_guess
 from .integrators import NXL, CvodesOptions
 from .newton import NewtonOptions, NewtonRecord, damped_newton, positive_lengths
 from .structure import Structure
-from .trajectory import Trajectory, dense_trajectory
+from .trajectory import Trajectory, dense_trajectory, with_cruise_connections
 from .verification import failed_checks, verify
 
 
@@ -43,6 +44,7 @@ class ShootingSolution:
     integrals: dict = field(default_factory=dict)
 
     cvodes: CvodesOptions = CvodesOptions()
+    connections: list = field(default_factory=list)  # the second criterion's motion on each cruise (r3lib.indirect.cruise)
 
     @property
     def certified(self) -> bool:
@@ -130,7 +132,19 @@ class ShootingSolution:
             "nu": [float(v) for v in self.nus],
             "jumps": self.jumps(),
             "verification": {k: (bool(v) if k == "passed" else float(v)) for k, v in self.verification.items()},
+            **({"second_criterion": self.second_criterion()} if self.connections else {}),
         }
+
+    def second_criterion(self) -> list[dict]:
+        """Per cruise: the riding joint, the joints chosen by the second criterion, the interval,
+        the criterion and its value (:mod:`r3lib.indirect.cruise`)."""
+        out = []
+        for conn, i in zip(self.connections, self.layout.cruises):
+            (c,), free = cruise_joints(conn.law)
+            out.append({"riding_joint": c + 1, "joints": [j + 1 for j in free],
+                        "interval": [float(self.switching_times[i - 1]), float(self.switching_times[i])],
+                        "criterion": CRUISE_CRITERION, "energy": conn.energy})
+        return out
 
 
 def shoot(problem: Problem, structure: Structure, guess, nodes: int = 15,
@@ -191,7 +205,10 @@ def _finish(problem: Problem, layout: Layout, z: np.ndarray, history: list[Newto
     if np.any(lengths <= 0):
         raise StructureError(f"an interval has non-positive length after Newton: {lengths}",)
     traj = dense_trajectory(problem, layout, z, cvodes=cvodes)
-    ver = verify(problem, layout, z, traj)
+    connections, mismatch = [], None
+    if layout.cruises:  # the second criterion's motion of the free joints on the cruises
+        traj, connections, mismatch = with_cruise_connections(problem, layout, traj)
+    ver = verify(problem, layout, z, traj, mismatch)
     times = list(np.cumsum(lengths)[:-1])
     tf = float(np.sum(lengths))
     if check and not ver["passed"]:
@@ -213,4 +230,5 @@ def _finish(problem: Problem, layout: Layout, z: np.ndarray, history: list[Newto
         verification=ver,
         integrals={"energy": float(traj.y[-1, NXL]), "power": float(traj.y[-1, NXL + 1])},
         cvodes=cvodes,
+        connections=connections,
     )

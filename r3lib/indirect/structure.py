@@ -3,8 +3,10 @@
 A :class:`Structure` is, per joint, a sequence of arcs covering [0, tf]:
 ``control-bound`` (u_j = +-u_max), ``velocity-bound`` (qd_j on its bound,
 eq. 11), ``angle-bound`` (q_j on its bound, eq. 10), ``free`` (u_j strictly
-inside its bounds, energy and power objectives) or ``singular`` (u_j inside its
-bounds, minimum time).  The junctions between
+inside its bounds, energy and power objectives), ``singular`` (u_j inside its
+bounds, minimum time) or ``cruise`` (minimum time: u_j left free by the minimum time while
+another joint rides its velocity bound, and chosen by the second criterion of
+:mod:`r3lib.indirect.cruise`).  The junctions between
 consecutive arcs of a joint are the switching points: *entry* and *exit* of a
 state constraint and bang-bang *switch* of a control (or a free control reaching its bound).
 
@@ -20,17 +22,20 @@ from dataclasses import dataclass, field
 
 from ..errors import StructureError
 
-ARC_KINDS = ("control-bound", "velocity-bound", "angle-bound", "free", "clipped", "singular")
+ARC_KINDS = ("control-bound", "velocity-bound", "angle-bound", "free", "clipped", "singular", "cruise")
 """Kinds of arcs (a joint is on exactly one at any time).  A ``clipped`` arc follows the
 clip law of :mod:`r3lib.indirect.conditions` (the stationary control clipped to the
 bound): its free and saturated parts are not told apart (:mod:`r3lib.indirect.clip_law`).  On a ``singular``
 arc of a minimum-time motion the switching function of u_j vanishes on an interval and u_j lies
-inside its bounds (:func:`r3lib.indirect.conditions.singular_derivatives`)."""
+inside its bounds (:func:`r3lib.indirect.conditions.singular_derivatives`).  A ``cruise`` arc of
+u_j spans exactly a velocity-bound arc of another joint (the cruising joint), over which all
+three switching functions vanish (:mod:`r3lib.indirect.cruise`); its junctions are those of the
+cruising joint's velocity bound, not events of their own."""
 
 _LAW_OF_KIND = {"control-bound": "bang", "velocity-bound": "velocity", "angle-bound": "angle", "free": "stationary",
-                "clipped": "clip", "singular": "singular"}
+                "clipped": "clip", "singular": "singular", "cruise": "cruise"}
 
-_UNSIDED = ("free", "clipped", "singular")
+_UNSIDED = ("free", "clipped", "singular", "cruise")
 
 
 @dataclass(frozen=True)
@@ -55,7 +60,7 @@ class Arc:
         if not self.start < self.end:
             raise ValueError(f"an arc needs start < end, got [{self.start}, {self.end}]")
         if (self.side == 0) != (self.kind in _UNSIDED) or self.side not in (-1, 0, 1):
-            raise ValueError(f"side must be +-1 for a {self.kind} arc and 0 for a free, clipped or singular one, "
+            raise ValueError(f"side must be +-1 for a {self.kind} arc and 0 for a free, clipped, singular or cruise one, "
                              f"got {self.side!r}")
 
     @property
@@ -137,6 +142,22 @@ class Structure:
         for s in self.touches:
             if not 0 < s.time < self.tf or self.arc_at(s.joint, s.time).kind != "control-bound":
                 raise StructureError(f"a touch point of {s.variable} at t = {s.time:g} must lie inside a bang arc")
+        for arc in self.arcs:
+            if arc.kind == "cruise":
+                self.cruising_arc(arc)
+
+    def cruising_arc(self, arc: Arc) -> Arc:
+        """The velocity-bound arc of the cruising joint that a ``cruise`` arc spans: one other joint
+        rides its velocity bound over exactly [arc.start, arc.end], the third joint cruises too."""
+        tol = 1e-12 * max(1.0, self.tf)
+        same = [a for a in self.arcs if a.joint != arc.joint and abs(a.start - arc.start) <= tol
+                and abs(a.end - arc.end) <= tol]
+        riding = [a for a in same if a.kind == "velocity-bound"]
+        if len(riding) != 1 or len(same) != 2 or any(a.kind not in ("velocity-bound", "cruise") for a in same):
+            raise StructureError(f"the cruise arc of joint {arc.joint} on [{arc.start:.4g}, {arc.end:.4g}] needs one "
+                                 "other joint on a velocity-bound arc and the third on a cruise arc over the same "
+                                 "interval")
+        return riding[0]
 
     def arc_at(self, joint: int, t: float) -> Arc:
         """The arc of ``joint`` that contains t (at a junction the later one)."""
@@ -158,7 +179,8 @@ class Structure:
         out = []
         for j in (1, 2, 3):
             arcs = self.joint_arcs(j)
-            out += [Event(_event_kind(a, b), j, b.start, a, b) for a, b in zip(arcs[:-1], arcs[1:])]
+            out += [Event(_event_kind(a, b), j, b.start, a, b) for a, b in zip(arcs[:-1], arcs[1:])
+                    if "cruise" not in (a.kind, b.kind)]  # the cruising joint's entry and exit hold them
         out += [Event(s.event_kind, s.joint, s.time, self.arc_at(s.joint, s.time), self.arc_at(s.joint, s.time),
                       s.side) for s in self.touches]
         return sorted(out, key=lambda e: e.time)
@@ -172,6 +194,11 @@ class Structure:
     def has_singular_arcs(self) -> bool:
         """True when some joint has a singular arc (minimum time)."""
         return any(a.kind == "singular" for a in self.arcs)
+
+    @property
+    def has_cruise_arcs(self) -> bool:
+        """True when some joint has a cruise arc (minimum time, :mod:`r3lib.indirect.cruise`)."""
+        return any(a.kind == "cruise" for a in self.arcs)
 
     @property
     def ns(self) -> int:

@@ -69,3 +69,46 @@ def control_jumps(problem: Problem, traj: Trajectory) -> np.ndarray:
     trajectory holds both one-sided values at the same t)."""
     k = np.flatnonzero(np.diff(traj.interval) != 0)
     return np.max(np.abs(traj.u[k + 1] - traj.u[k]), axis=1) / problem.umax if len(k) else np.zeros(0)
+
+
+def with_cruise_connections(problem: Problem, layout: Layout, traj: Trajectory,
+                            per_interval: int = 8) -> tuple[Trajectory, list, float]:
+    """The dense trajectory with the second criterion's motion on every cruise
+    (:func:`~r3lib.indirect.cruise.connect`): the BVP holds the free joints there, the connection
+    moves them from x_F(t1) to the BVP's x_F(t2+).  On the cruise the adjoints are those of the
+    BVP (linear in t), eta, H and W follow from them at the connection's states; the integrals
+    after a cruise shift by what the connection adds.  Returns the trajectory, the connections
+    and the largest mismatch of a connection (its mesh defects and its ends)."""
+    from .cruise import connect, connection_samples, cruise_joints, free_slots
+
+    laws = layout.structure.interval_laws()
+    connections, mismatch = [], 0.0
+    for i in layout.cruises:
+        rows = np.flatnonzero(traj.interval == i)
+        after = np.flatnonzero(traj.interval > i)
+        law = laws[i]
+        slots = free_slots(cruise_joints(law)[1])
+        t1, t2 = traj.t[rows[0]], traj.t[rows[-1]]
+        x2 = traj.y[after[0], slots]
+        conn = connect(problem, law, traj.y[rows[0], : cond.NX], x2, t2 - t1)
+        tc, xc, uc, qc, gap = connection_samples(problem, conn, per_interval)
+        mismatch = max(mismatch, gap, float(np.max(np.abs(xc[-1, slots] - x2))))
+        t_new = t1 + tc
+        lam = np.column_stack([np.interp(t_new, traj.t[rows], traj.y[rows, cond.NX + k]) for k in range(cond.NX)])
+        y_new = np.column_stack([xc, lam, traj.y[rows[0], NXL:] + qc])
+        shift = y_new[-1, NXL:] - traj.y[rows[-1], NXL:]
+        af = cond.arc_functions(problem, law)
+        _, eta = af.controls.map(len(t_new))(y_new.T)
+        w, wt = af.switching.map(len(t_new))(y_new.T)
+        h = np.array(af.hamiltonian.map(len(t_new))(y_new.T)).ravel()
+        parts = []
+        for name, new in (("t", t_new), ("y", y_new), ("u", uc), ("eta", np.array(eta).T), ("H", h),
+                          ("W", np.array(w).T), ("W_tilde", np.array(wt).T), ("interval", np.full(len(t_new), i))):
+            old = getattr(traj, name)
+            if name == "y":
+                old = old.copy()
+                old[after, NXL:] += shift
+            parts.append(np.concatenate([old[: rows[0]], new, old[rows[-1] + 1 :]]))
+        traj = Trajectory(*parts)
+        connections.append(conn)
+    return traj, connections, mismatch

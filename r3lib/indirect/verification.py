@@ -31,6 +31,7 @@ VERIFICATION_TOLERANCES = {
     "control_jump": 1e-8,
     "singular_switching": 1e-8,
     "legendre_clebsch_min": 0.0,
+    "cruise_connection_error": 1e-9,
 }
 """Pass criteria of :func:`verify` (max of the first, second, third and sixth; min of eta and nu;
 H constant: for minimum time max |H + 1| (eq. 25), for a prescribed tf (energy, power)
@@ -40,7 +41,7 @@ for energy and power also max |dH/du_j| on the free controls and the largest rel
 at a junction, both zero for a regular Hamiltonian)."""
 
 _MAX_CHECKS = ("terminal_error", "switching_sign_violation", "bound_violation",
-               "stationarity", "control_jump", "singular_switching")
+               "stationarity", "control_jump", "singular_switching", "cruise_connection_error")
 
 
 SATURATED_RTOL = (1e-12, 1e-6)
@@ -150,13 +151,16 @@ def failed_checks(problem: Problem, ver: dict, traj: Trajectory) -> list[str]:
     return out
 
 
-def verify(problem: Problem, layout: Layout, z: np.ndarray, traj: Trajectory) -> dict:
+def verify(problem: Problem, layout: Layout, z: np.ndarray, traj: Trajectory,
+           connection_mismatch: float | None = None) -> dict:
     """The certificate of a shooting solution (issue 4): terminal conditions, H = -1
     (minimum time; H constant for the prescribed tf of energy and power), signs of the
     switching functions (eq. 24), eta >= 0, nu >= 0 (entries, touch points of velocity and
     angle bounds), bounds between the nodes (the angle bounds of eq. 10 in ``angle_excess``
     too: it must not exceed ``bound_violation``'s tolerance); for energy
-    and power also dH/du = 0 on the free controls and the continuity of u at the junctions."""
+    and power also dH/du = 0 on the free controls and the continuity of u at the junctions; on cruises
+    (``connection_mismatch``, :func:`~r3lib.indirect.trajectory.with_cruise_connections`) that the
+    free joints' motion joins the BVP's states at both ends and between its mesh intervals."""
     laws = layout.structure.interval_laws()
     kinds, sides = control_modes(problem, traj, laws)
     x_end = traj.y[-1, : cond.NX]
@@ -187,6 +191,8 @@ def verify(problem: Problem, layout: Layout, z: np.ndarray, traj: Trajectory) ->
         out["stationarity"] = _stationarity(traj, kinds)
         out["control_jump"] = float(np.max(jumps, initial=0.0))
     out.update(singular_checks(problem, traj, laws))
+    if connection_mismatch is not None:
+        out["cruise_connection_error"] = float(connection_mismatch)
     tol = VERIFICATION_TOLERANCES
     out["passed"] = bool(
         all(out[k] <= tol[k] for k in ("hamiltonian_relative_deviation",) + _MAX_CHECKS if k in out)

@@ -25,6 +25,7 @@ ARC_STYLE = {
     ("free", 0): ("0.8", r"$|u_i| < u_{max}$"),
     ("clipped", 0): ("0.6", "clip law"),
     ("singular", 0): ("tab:green", r"singular $u_i$"),
+    ("cruise", 0): ("tab:olive", r"cruise: $u_i$ by the second criterion"),
 }
 """Colour and legend label of each kind of arc (kind, side) in Fig. 4."""
 

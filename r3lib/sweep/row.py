@@ -43,12 +43,13 @@ ACTIVE_TOL = 1e-5
 (IPOPT leaves active variables about 1e-7 inside; :func:`~r3lib.collocation.active_velocity_bounds`)."""
 
 _ARC_CODES = {"control-bound": "b", "velocity-bound": "v", "angle-bound": "a", "free": "f", "clipped": "c",
-              "singular": "s"}
+              "singular": "s", "cruise": "r"}
 
 
 def structure_text(structure: Structure) -> str:
     """The switching structure in one short text, per joint the arcs in time order:
-    b bang (u on its bound), v velocity bound, a angle bound, f free, c clipped, s singular, with the side
+    b bang (u on its bound), v velocity bound, a angle bound, f free, c clipped, s singular, r cruise
+    (free while another joint rides its velocity bound, :mod:`r3lib.indirect.cruise`), with the side
     (+ or -); a touch point of a velocity bound as ``t+`` / ``t-`` after its arc.
     E.g. ``1: b- v+ b+ | 2: b- v- b+ b- | 3: b+ v+ b- b+``."""
     parts = []

@@ -1,0 +1,251 @@
+"""Cruise arcs: joints that minimum time leaves free while another joint rides its velocity bound (issue 12).
+
+**Why such joints are free.**  Let joint c ride its velocity bound, qd_c = +-qd_c,max, on
+[t1, t2] (BDD, :mod:`r3lib.indirect.conditions`), and let the other joints F have controls
+inside their bounds there.  With qdd = a + B u and B = M^-1 D invertible, the minimum-time
+conditions dH/du = 0 of all three controls read B^T (lambda_qd + 2 qd_c eta_c e_c) = 0, so
+
+    lambda_qd,F = 0,   lambda_qd,c = -2 qd_c eta_c,                                   (C1)
+
+and lambda' = -H_x (u, eta fixed) gives lambda_q' = 0, lambda_qd,c' = -lambda_q,c and
+lambda_qd,F' = -lambda_q,F.  H = -1 on the arc with qd_F varying forces lambda_q,F = 0 and
+lambda_q,c qd_c = -1.  So all three switching functions vanish on the arc, the adjoints of the
+free joints vanish identically, and none of it depends on x_F or u_F: minimum time does not
+determine u_F there.  Where a joint is on a bang arc instead, W_j != 0 and lambda_qd != 0.
+
+**The BVP.**  The minimum-time motion splits into the arcs before t1 (every joint accelerating),
+the cruise, and the arcs after t2.  The transversality of the free joints' states at t1 and t2
+gives the conditions (:func:`r3lib.indirect.bvp.build_residual`):
+
+* entry t1 (joint c enters its bound): the velocity entry's conditions and lambda_F(t1-) = 0
+  (2 per free joint; the shooting keeps lambda_F = 0 on the cruise);
+* exit t2: eta_c(t2-) = 0, and the free joints' states x_F(t2+) are unknowns (2 per free joint).
+
+On the cruise the BVP integrates only what the conditions need (:func:`cruise_expressions`):
+q_c' = qd_c, qd_c' = 0 and the adjoints above, with x_F held; the square system then fixes tf,
+the junctions and x_F(t1), x_F(t2).
+
+**The second criterion** chooses the free joints' motion from x_F(t1) to x_F(t2) in t2 - t1 with
+joint c on its bound: the least control energy int sum u_i^2 dt (J2 of eq. 7) that keeps every
+bound, over controls of the free joints linear between the CRUISE_INTERVALS + 1 points of a uniform
+mesh, found by direct multiple shooting with IPOPT (:func:`connect`).  Its states are integrated
+by CVODES, so the spliced motion satisfies the state equations to the integrator's accuracy.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from ..errors import ConvergenceError
+from ..model import integrand
+from .families import NX, ParametricProblem, split_dynamics
+from .grid_runs import Tolerances, constrained_runs
+
+CRUISE_INTERVALS = 32
+"""Mesh intervals of the second criterion's controls on a cruise (:func:`connect`)."""
+
+RK_STEPS = 12
+"""RK4 steps per mesh interval in the connection's NLP."""
+
+CRUISE_CRITERION = ("least int sum u_i^2 dt over the cruise, the other joints' controls linear between the points "
+                   "of a uniform mesh, every bound kept with a relative margin")
+"""The second criterion in words (the JSON's ``second_criterion``)."""
+
+BOUND_MARGIN = 1e-3
+"""The connection keeps |u|, |qd_F| and |q| this far (relative) inside their bounds at its mesh points,
+so that the dense check between them (:mod:`r3lib.indirect.verification`) holds too."""
+
+
+def cruise_joints(law) -> tuple[list[int], list[int]]:
+    """(riding, free): the joints (0-based) on their velocity bound and the cruising ones of a law."""
+    riding = [i for i, e in enumerate(law) if e.rstrip("+-") == "velocity"]
+    free = [i for i, e in enumerate(law) if e == "cruise"]
+    if len(riding) != 1 or len(free) != 2:
+        raise ValueError(f"a cruise law has one joint on its velocity bound and two cruising, got {law}")
+    return riding, free
+
+
+def free_slots(free: list[int]) -> list[int]:
+    """Indices into x (and into lambda) of the free joints' q and qd."""
+    return sorted(list(free) + [3 + j for j in free])
+
+
+def cruise_expressions(problem: ParametricProblem, law, x, lam) -> dict:
+    """u, eta, x', lambda', H, W and W~ of the BVP on a cruise (eq. C1 and what follows it): the
+    riding joint c and the adjoints exactly, the free joints held (their motion is the second
+    criterion's, :func:`connect`), u_F = 0 and the boundary control u_c that goes with it."""
+    (c,), free = cruise_joints(law)
+    slots = free_slots(free)
+    lam0 = ca.vertcat(*[0 * lam[i] if i in slots else lam[i] for i in range(NX)])  # lambda_F = 0
+    a, b = split_dynamics(x, problem.load)
+    u = ca.vertcat(*[-a[c] / b[c, c] if i == c else 0 * x[0] for i in range(3)])
+    eta = ca.vertcat(*[-lam0[3 + c] / (2 * x[3 + c]) if i == c else 0 * x[0] for i in range(3)])
+    xdot = ca.vertcat(*[x[3 + c] if i == c else 0 * x[0] for i in range(3)], ca.DM.zeros(3))
+    lamdot = ca.vertcat(ca.DM.zeros(3), *[-lam0[c] if i == c else 0 * x[0] for i in range(3)])
+    return {"u": u, "eta": eta, "xdot": xdot, "lamdot": lamdot, "h": lam0[c] * x[3 + c],
+            "w": ca.mtimes(b.T, lam0[3:6]), "w_tilde": ca.DM.zeros(3)}
+
+
+CRUISE_POINTS = 5
+"""Fewest grid points of a velocity-bound run that the structure reader takes for a cruise."""
+
+
+def cruise_runs(sol, tol: Tolerances) -> list[tuple[int, int, int]]:
+    """(first, last, joint) of the velocity-bound runs that are cruises (``tol.cruise``): on the
+    run's inner grid points |W_j| <= tol.cruise max_t |W_j| for both other joints (W from the
+    collocation's adjoint estimates; all three vanish on a cruise, :mod:`r3lib.indirect.cruise`)."""
+    problem = sol.problem
+    if tol.cruise <= 0 or problem.objective != "time" or problem.qd_max is None:
+        return []
+    w = np.abs(sol.switching_functions())
+    scale = np.max(w, axis=0)
+    runs = [(a, b, c) for c in range(3) for a, b, _ in
+            constrained_runs(sol.x[:, 3 + c], problem.qd_max[c], tol, f"qd{c + 1}", sol.t, touches=True)]
+    out = []
+    for a, b, c in runs:
+        inner = slice(a + 1, b)
+        inside_other = any(c2 != c and a2 <= a and b <= b2 for a2, b2, c2 in runs)  # two joints would ride
+        if b - a + 1 >= CRUISE_POINTS and not inside_other and all(np.max(w[inner, j]) <= tol.cruise * scale[j]
+                                                                   for j in range(3) if j != c):
+            out.append((a, b, c + 1))
+    kept = []  # a run inside a longer one belongs to its free motion
+    for a, b, c in sorted(out, key=lambda r: r[0] - r[1]):
+        if all(b < a0 or b0 < a for a0, b0, _ in kept):
+            kept.append((a, b, c))
+    return sorted(kept)
+
+
+# --------------------------------------------------------------------------
+# The second criterion: the least-energy connection of the free joints
+# --------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Connection:
+    """The free joints' motion on a cruise: mesh times t (from t1), controls u (mesh points, 3
+    joints), states x (mesh points, 6) and the energy int sum u_i^2 over the cruise."""
+
+    t: np.ndarray
+    u: np.ndarray
+    x: np.ndarray
+    energy: float
+    law: tuple
+
+
+@dataclass(frozen=True)
+class _CruiseOde:
+    """The state equations on a cruise with u_F linear in time over one mesh interval, s in [0, 1]."""
+
+    dae: dict  # x = (x, energy, power integrals), p = (u_F at both ends, h, d)
+    control: ca.Function  # (x, u_F, d) -> u (3)
+
+    def integrator(self, n_out: int = 0) -> ca.Function:
+        """CVODES over one mesh interval: its end (n_out = 0) or n_out equidistant points in (0, 1]."""
+        grid = [1.0] if n_out == 0 else list(np.linspace(0, 1, n_out + 1)[1:])
+        return ca.integrator("cruise", "cvodes", self.dae, 0.0, grid, {"abstol": 1e-12, "reltol": 1e-12})
+
+    def steps(self) -> ca.Function:
+        """The NLP's integrator over one mesh interval: RK4 in RK_STEPS steps, an SX expression
+        (exact derivatives for IPOPT); :func:`connection_samples` measures its error against CVODES."""
+        return ca.integrator("cruise_rk", "rk", self.dae, 0.0, 1.0,
+                             {"number_of_finite_elements": RK_STEPS, "expand": True})
+
+
+def _cruise_ode(law) -> _CruiseOde:
+    """x' = (qd, a + B u) with u_c from qdd_c = 0 and u_F = (1 - s) u_F0 + s u_F1, and the energy."""
+    (c,), free = cruise_joints(law)
+    x, s = ca.SX.sym("x", NX), ca.SX.sym("s")
+    u0, u1, h, d = ca.SX.sym("u0", 2), ca.SX.sym("u1", 2), ca.SX.sym("h"), ca.SX.sym("d", 3)
+    uf = ca.SX.sym("uf", 2)
+    a, b = split_dynamics(x, d[0])
+    u_c = (-a[c] - sum(b[c, j] * uf[k] for k, j in enumerate(free))) / b[c, c]
+    control = ca.Function("cruise_u", [x, uf, d], [ca.vertcat(*[u_c if i == c else uf[free.index(i)]
+                                                               for i in range(3)])])
+    u_s = control(x, (1 - s) * u0 + s * u1, d)
+    qdd = a + ca.mtimes(b, u_s)
+    e = ca.SX.sym("e", 2)
+    dae = {"x": ca.vertcat(x, e), "t": s, "p": ca.vertcat(u0, u1, h, d),
+           "ode": h * ca.vertcat(x[3:], qdd, integrand("energy", x[3:], u_s), integrand("power", x[3:], u_s))}
+    return _CruiseOde(dae, control)
+
+
+def connect(problem, law, x1: np.ndarray, x2_free: np.ndarray, duration: float,
+            intervals: int = CRUISE_INTERVALS) -> Connection:
+    """The second criterion's motion on a cruise: from x(t1) = ``x1`` to the free joints' states
+    ``x2_free`` (q and qd in :func:`free_slots` order) at t1 + ``duration``, the riding joint on
+    its bound, least int sum u_i^2 dt, every bound kept with :data:`BOUND_MARGIN` at the mesh
+    points (direct multiple shooting, IPOPT).  Raises ConvergenceError if IPOPT fails."""
+    (c,), free = cruise_joints(law)
+    slots = free_slots(free)
+    ode = _cruise_ode(law)
+    step = ode.steps()
+    d = ca.DM(problem.arc_parameters())
+    h = duration / intervals
+    keep = 1 - BOUND_MARGIN
+    opti = ca.Opti()
+    uf = opti.variable(2, intervals + 1)
+    xs = opti.variable(NX, intervals + 1)
+    opti.subject_to(xs[:, 0] == ca.DM(x1[:NX]))
+    energy = 0
+    for k in range(intervals):
+        out = step(x0=ca.vertcat(xs[:, k], 0, 0), p=ca.vertcat(uf[:, k], uf[:, k + 1], h, d))["xf"]
+        opti.subject_to(xs[:, k + 1] == out[:NX])
+        energy += out[NX]
+    opti.subject_to(xs[slots, intervals] == ca.DM(x2_free))
+    for k in range(intervals + 1):
+        u_k = ode.control(xs[:, k], uf[:, k], d)
+        opti.subject_to(opti.bounded(-keep * problem.umax, u_k, keep * problem.umax))
+        for j in free:
+            if problem.qd_max is not None:
+                opti.subject_to(opti.bounded(-keep * problem.qd_max[j], xs[3 + j, k], keep * problem.qd_max[j]))
+            if problem.q_max is not None:
+                opti.subject_to(opti.bounded(-keep * problem.q_max[j], xs[j, k], keep * problem.q_max[j]))
+    opti.minimize(energy)
+    start = np.linspace(0, 1, intervals + 1)
+    opti.set_initial(xs, np.outer(x1[:NX], 1 - start) + np.outer(_end_guess(x1, slots, x2_free, c, duration), start))
+    opti.set_initial(uf, 0.0)
+    opti.solver("ipopt", {"print_time": False}, {"print_level": 0, "sb": "yes", "tol": 1e-10, "max_iter": 500,
+                                                 "hessian_approximation": "limited-memory"})
+    try:
+        sol = opti.solve()
+    except RuntimeError as err:
+        raise ConvergenceError(f"the second criterion's connection on the cruise [{duration:.4g} s] did not "
+                               f"converge: {opti.stats()['return_status']}") from err
+    x = np.array(sol.value(xs)).T
+    u_f = np.array(sol.value(uf)).reshape(2, -1).T
+    u = np.array([np.array(ode.control(x[k], u_f[k], d)).ravel() for k in range(intervals + 1)])
+    return Connection(np.linspace(0, duration, intervals + 1), u, x, float(sol.value(energy)), tuple(law))
+
+
+def _end_guess(x1, slots, x2_free, c: int, duration: float) -> np.ndarray:
+    """x(t2) for the straight-line start of :func:`connect`: the riding joint moved on, x_F given."""
+    x2 = np.array(x1[:NX], dtype=float)
+    x2[c] += x1[3 + c] * duration
+    x2[slots] = x2_free
+    return x2
+
+
+def connection_samples(problem, conn: Connection, per_interval: int) -> tuple[np.ndarray, ...]:
+    """Dense values along a connection, integrated from its mesh values at ``per_interval`` points
+    per mesh interval and the first mesh point: t (n,) from t1, x (n, 6), u (n, 3), the integrals
+    int sum u_i^2 and int sum (qd_i u_i)^2 from t1 (n, 2), and the largest mismatch between an
+    interval's integrated end and the next mesh state."""
+    ode = _cruise_ode(conn.law)
+    dense = ode.integrator(per_interval)
+    free = cruise_joints(conn.law)[1]
+    d = np.asarray(problem.arc_parameters(), dtype=float)
+    s = np.linspace(0, 1, per_interval + 1)[1:]
+    ts, xs, us, qs, gap = [conn.t[:1]], [conn.x[:1]], [conn.u[:1]], [np.zeros((1, 2))], 0.0
+    for k in range(len(conn.t) - 1):
+        h = conn.t[k + 1] - conn.t[k]
+        p = np.r_[conn.u[k, free], conn.u[k + 1, free], h, d]
+        out = np.array(dense(x0=np.r_[conn.x[k], 0.0, 0.0], p=p)["xf"]).T
+        gap = max(gap, float(np.max(np.abs(out[-1, :NX] - conn.x[k + 1]))))
+        ts.append(conn.t[k] + s * h)
+        xs.append(out[:, :NX])
+        us.append(np.array([np.array(ode.control(out[n, :NX], (1 - sk) * conn.u[k, free] + sk * conn.u[k + 1, free],
+                                                 d)).ravel() for n, sk in enumerate(s)]))
+        qs.append(qs[-1][-1] + out[:, NX:])
+    return np.concatenate(ts), np.vstack(xs), np.vstack(us), np.vstack(qs), gap

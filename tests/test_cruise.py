@@ -1,0 +1,150 @@
+"""Cruise arcs: joints that minimum time leaves free while another joint rides its velocity bound (issue 12).
+
+The lemma of :mod:`r3lib.indirect.cruise` (eq. C1) is checked against the library's general BDD
+velocity law, which was written without it; the certified minimum time of a random maneuver with
+a cruise is checked against finite differences of tf in the riding joint's velocity bound
+(the envelope theorem: d tf / d qd_c,max = -(t2 - t1) / qd_c,max for a cruise of t2 - t1).
+"""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from r3lib.errors import StructureError
+from r3lib.hybrid import solve
+from r3lib.indirect import conditions as cond
+from r3lib.indirect.cruise import BOUND_MARGIN, connection_samples, cruise_joints, free_slots
+from r3lib.indirect.structure import Arc, Structure
+from r3lib.problem import Problem
+
+RIDING = 1  # joint 2 (0-based) rides its lower velocity bound
+LAW = ("cruise", "velocity-", "cruise")
+MANEUVER = {"q0": (-0.293, 0.521, -1.376), "qf": (-0.475, -1.351, -1.674), "load": 3.25, "umax": 7.5}
+"""Maneuver 36 of benchmarks/maneuvers.py (seed 1): qd2 on its bound over 90 % of the motion."""
+
+
+def _random_y(rng, free_zero: bool = True) -> np.ndarray:
+    """y (14) on qd2's lower bound with random q, qd1, qd3 and adjoints; lambda_F = 0 if ``free_zero``."""
+    y = np.zeros(cond.NY)
+    y[:3] = rng.uniform(-1, 1, 3)
+    y[3:6] = [rng.uniform(-2, 2), -1.5, rng.uniform(-3, 3)]
+    y[6:12] = rng.uniform(-1, 1, 6)
+    if free_zero:
+        y[[6 + i for i in free_slots([0, 2])]] = 0.0
+    return y
+
+
+@pytest.mark.parametrize("bangs", [("bang+", "bang+"), ("bang-", "bang+"), ("bang+", "bang-")])
+def test_general_velocity_law_agrees_with_eq_c1(bangs):
+    """Under the general law (joint 2 on its bound, joints 1 and 3 bang either way) with lambda_F = 0:
+    W~_F = 0, lambda' of the cruise law, and H = lambda_q2 qd2, whatever u_F is (eq. C1)."""
+    problem = Problem(objective="time", load=5.0)
+    general = cond.arc_functions(problem, (bangs[0], "velocity-", bangs[1]))
+    cruise = cond.arc_functions(problem, LAW)
+    rng = np.random.default_rng(3)
+    for _ in range(5):
+        y = _random_y(rng)
+        _, w_tilde = general.switching(y)
+        assert np.max(np.abs(np.array(w_tilde)[[0, 2]])) < 1e-12
+        lamdot_general = np.array(general.rhs(y)).ravel()[6:12]
+        lamdot_cruise = np.array(cruise.rhs(y)).ravel()[6:12]
+        assert np.allclose(lamdot_general, lamdot_cruise, atol=1e-12)
+        assert abs(float(general.hamiltonian(y)) - float(cruise.hamiltonian(y))) < 1e-12
+        _, eta_general = general.controls(y)
+        _, eta_cruise = cruise.controls(y)
+        assert abs(float(eta_general[RIDING]) - float(eta_cruise[RIDING])) < 1e-12
+
+
+def test_general_law_moves_lambda_f_unless_it_vanishes():
+    """The test above can fail: with lambda_F != 0 the general law's W~_F and lambda_F' are not zero."""
+    problem = Problem(objective="time", load=5.0)
+    general = cond.arc_functions(problem, ("bang+", "velocity-", "bang-"))
+    y = _random_y(np.random.default_rng(4), free_zero=False)
+    _, w_tilde = general.switching(y)
+    assert np.max(np.abs(np.array(w_tilde)[[0, 2]])) > 1e-3
+
+
+def test_cruise_law_names_its_joints():
+    assert cruise_joints(LAW) == ([1], [0, 2])
+    assert free_slots([0, 2]) == [0, 2, 3, 5]
+    with pytest.raises(ValueError, match="one joint on its velocity bound"):
+        cruise_joints(("cruise", "bang+", "cruise"))
+
+
+def test_cruise_arcs_need_a_riding_joint():
+    """A cruise arc spans exactly one other joint's velocity-bound arc; its junctions are not events."""
+    arcs = [Arc("control-bound", 1, 0, 0.1, 1), Arc("cruise", 1, 0.1, 0.9, 0), Arc("control-bound", 1, 0.9, 1, -1),
+            Arc("control-bound", 2, 0, 0.1, -1), Arc("velocity-bound", 2, 0.1, 0.9, -1),
+            Arc("control-bound", 2, 0.9, 1, 1),
+            Arc("control-bound", 3, 0, 0.1, 1), Arc("cruise", 3, 0.1, 0.9, 0), Arc("control-bound", 3, 0.9, 1, -1)]
+    s = Structure(tuple(arcs), 1.0)
+    assert [e.kind for e in s.events] == ["entry", "exit"] and s.has_cruise_arcs
+    assert s.interval_laws()[1] == LAW
+    shifted = arcs[:4] + [Arc("velocity-bound", 2, 0.1, 0.8, -1), Arc("control-bound", 2, 0.8, 1, 1)] + arcs[6:]
+    with pytest.raises(StructureError, match="needs one other joint on a velocity-bound arc"):
+        Structure(tuple(shifted), 1.0)
+
+
+@pytest.fixture(scope="module")
+def certified():
+    problem = Problem(objective="time", **MANEUVER)
+    outcome = solve(problem, regularize=False)
+    assert outcome.certified, outcome.reason
+    return outcome
+
+
+def test_random_maneuver_with_a_cruise_is_certified(certified):
+    """H = -1, lambda_F = 0 on the cruise, the second criterion's motion joins the BVP and keeps the bounds."""
+    sh = certified.result.shooting
+    assert sh.structure.has_cruise_arcs and sh.verification["passed"]
+    (block,) = sh.as_dict()["second_criterion"]
+    assert block["riding_joint"] == 2 and block["joints"] == [1, 3]
+    t1, t2 = block["interval"]
+    on = (sh.t > t1 + 1e-9) & (sh.t < t2 - 1e-9)
+    assert np.max(np.abs(sh.costate[on][:, free_slots([0, 2])])) < 1e-10
+    assert np.max(np.abs(sh.trajectory.H + 1)) < 1e-8
+    assert sh.verification["cruise_connection_error"] < 1e-9
+    assert np.max(np.abs(sh.u[on])) <= certified.problem.umax * (1 - BOUND_MARGIN) + 1e-6
+    assert abs(sh.tf - certified.finest.tf) < 1e-3 * sh.tf
+
+
+def test_minimum_time_is_fixed_by_the_riding_joint(certified):
+    """d tf / d qd_2,max by central differences agrees with -(t2 - t1) / qd_2,max, the cruise's
+    multiplier (nu = (t2 - t1) / (2 qd_max^2) = -d tf / d qd_max^2)."""
+    sh = certified.result.shooting
+    t1, t2 = sh.as_dict()["second_criterion"][0]["interval"]
+    v = 1.5
+    step = 1e-4
+    tfs = []
+    for dv in (-step, step):
+        p = Problem(objective="time", vmax=(3.0, v + dv, 5.2), **MANEUVER)
+        out = solve(p, regularize=False)
+        assert out.certified, out.reason
+        tfs.append(out.tf)
+    fd = (tfs[1] - tfs[0]) / (2 * step)
+    assert fd == pytest.approx(-(t2 - t1) / v, rel=1e-5)
+    entry_nu = sh.nus[[e.kind for e in sh.layout.structure.events].index("entry")]
+    assert entry_nu == pytest.approx((t2 - t1) / (2 * v**2), rel=1e-8)
+
+
+def test_connection_samples_integrate_the_mesh(certified):
+    """The dense samples of the connection start at x(t1) and end on the BVP's x_F(t2+)."""
+    sh = certified.result.shooting
+    conn = sh.connections[0]
+    t, x, u, q, gap = connection_samples(certified.problem, conn, 4)
+    assert gap < 1e-9 and t[0] == 0.0 and len(t) == 4 * (len(conn.t) - 1) + 1
+    assert q[-1, 0] == pytest.approx(conn.energy, rel=1e-6)
+
+
+def test_cruise_figure_shades_the_cruise(certified):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from r3lib.plots.cruise import cruise_figure
+
+    sh, col = certified.result.shooting, certified.finest
+    fig = cruise_figure(col.t, col.x, col.u, sh.t, sh.x, sh.u, sh.structure, certified.problem.qd_max,
+                        certified.problem.umax)
+    spans = [p for ax in fig.axes for p in ax.patches if p.get_gid() == "cruise"]
+    assert len(spans) == 6  # one cruise, in all six panels
+    assert sum(line.get_gid() == "certified" for ax in fig.axes for line in ax.lines) == 6
