@@ -151,9 +151,9 @@ def damped_newton(residual: ca.Function, z0: np.ndarray, floors: np.ndarray,
                     f"reduces the Newton correction (scaled norm {norm:.3e}, residual {np.max(np.abs(f)):.3e})",
                     {"history": history, "z": z},
                 )
-        if updated and (f_trial is None or np.max(np.abs(dz_bar) / scale) > (1 - damping / 4) * norm) \
-                and norm >= 1e3 * options.step_tol:
-            j = None
+        if updated and (f_trial is None or (np.max(np.abs(dz_bar) / scale) > (1 - damping / 4) * norm
+                                            and norm >= 1e3 * options.step_tol)):
+            j = None  # the rank-1 update failed (its trial point cannot even be evaluated): a new Jacobian
             continue
         history.append(NewtonRecord(it, float(np.max(np.abs(f))), norm, damping, updated))
         simplified = float(np.max(np.abs(dz_bar) / scale))

@@ -26,6 +26,8 @@ says which.
 from __future__ import annotations
 
 import time
+import traceback
+from pathlib import Path
 
 import numpy as np
 
@@ -127,6 +129,8 @@ def solve_maneuver(maneuver: Maneuver, objective: str = "time") -> dict:
         outcome, t_min = solve_outcome(maneuver, objective)
         row.update(outcome_columns(outcome), t_min="" if t_min is None else t_min)
     except Exception as err:  # noqa: BLE001  every failure of a solve is a result of the sweep
-        row.update(status="failed", certified=False, error=f"{type(err).__name__}: {err}")
+        where = traceback.extract_tb(err.__traceback__)[-1]
+        row.update(status="failed", certified=False,
+                   error=f"{type(err).__name__}: {err} (at {Path(where.filename).name}:{where.lineno})")
     row["seconds"] = time.perf_counter() - start
     return row

@@ -1,0 +1,34 @@
+"""The damped Newton method of r3lib.indirect.newton on small systems with known roots."""
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+
+from r3lib.indirect.newton import NewtonOptions, damped_newton
+
+
+def _quadratic() -> ca.Function:
+    z = ca.SX.sym("z")
+    return ca.Function("F", [z], [z + z**2 - 2])  # root z = 1
+
+
+def test_a_rejected_trial_after_a_rank1_update_takes_a_new_jacobian():
+    """After a strongly contracting full step the Jacobian is a rank-1 update; when the next trial
+    point cannot be evaluated (here: ``admissible`` rejects it, as a failed integration does) the
+    iteration must take a new Jacobian, also when the correction is already tiny (it used to accept
+    the rejected point and fail on its missing residual)."""
+    calls = []
+
+    def admissible(z: np.ndarray) -> bool:
+        calls.append(float(z[0]))
+        return len(calls) != 2  # the trial point of the second iteration "fails"
+
+    z, history = damped_newton(_quadratic(), np.array([1 + 3e-5]), np.array([1e-4]), NewtonOptions(), admissible)
+    assert abs(z[0] - 1) < 1e-12
+    assert len(calls) == 3  # the rejected trial was followed by one with a new Jacobian
+    assert [r.damping for r in history][:1] == [1.0]
+
+
+def test_plain_convergence():
+    z, _ = damped_newton(_quadratic(), np.array([3.0]), np.array([1e-4]))
+    assert abs(z[0] - 1) < 1e-12
