@@ -197,11 +197,13 @@ joint barely affects tf its switching function is small (a few percent of the ot
 and IPOPT's barrier keeps its bang control about mu / |W| inside the bound (0.3 to 0.4 % on the
 maneuver of chapter 5), which the default 1e-3 reads as a singular arc."""
 
-SINGULAR_TOLERANCES = tuple(replace(tol, singular=True, control=c) for tol in (Tolerances(), BRIDGING_TOLERANCES)
+SINGULAR_TOLERANCES = tuple(replace(tol, singular=True, control=c, cruise=cruise)
+                            for cruise in (0.0, CRUISE_SWITCHING) for tol in (Tolerances(), BRIDGING_TOLERANCES)
                             for c in (SINGULAR_CONTROL_TOLERANCE, tol.control))
 """Hypotheses tried on the last mesh where a minimum-time control lies between its bounds: the
 default and the bridging reader with such runs read as singular arcs, bang arcs first read
-with :data:`SINGULAR_CONTROL_TOLERANCE`, then with the default."""
+with :data:`SINGULAR_CONTROL_TOLERANCE`, then with the default; then the same with cruises
+(singular arcs outside them)."""
 
 REGULARIZATION_EPSILON = 1e-3
 """epsilon of the regularized problem tf + epsilon int sum u^2 that :func:`solve` solves when no
@@ -273,8 +275,9 @@ class Outcome:
         if self.certified:
             sh = self.result.shooting
             chosen = "".join(f"; joints {', '.join(map(str, c['joints']))} chosen by the second criterion (least "
-                             f"energy) on [{c['interval'][0]:.4f}, {c['interval'][1]:.4f}] s while joint "
-                             f"{c['riding_joint']} rides its velocity bound" for c in sh.second_criterion())
+                             f"energy) on [{c['interval'][0]:.4f}, {c['interval'][1]:.4f}] s while joint(s) "
+                             f"{', '.join(map(str, c['riding_joints']))} ride their velocity bounds"
+                             for c in sh.second_criterion())
             return (f"certified: {value}; {sh.structure.ns} switching points, {sh.iterations} Newton iterations"
                     + chosen)
         line = f"uncertified: {value} from collocation on {self.finest.stats.grid} points; reason: {self.reason}"

@@ -66,8 +66,9 @@ def test_general_law_moves_lambda_f_unless_it_vanishes():
 
 def test_cruise_law_names_its_joints():
     assert cruise_joints(LAW) == ([1], [0, 2])
+    assert cruise_joints(("velocity+", "cruise", "velocity-")) == ([0, 2], [1])
     assert free_slots([0, 2]) == [0, 2, 3, 5]
-    with pytest.raises(ValueError, match="one joint on its velocity bound"):
+    with pytest.raises(ValueError, match="every joint on its velocity bound or cruising"):
         cruise_joints(("cruise", "bang+", "cruise"))
 
 
@@ -81,7 +82,7 @@ def test_cruise_arcs_need_a_riding_joint():
     assert [e.kind for e in s.events] == ["entry", "exit"] and s.has_cruise_arcs
     assert s.interval_laws()[1] == LAW
     shifted = arcs[:4] + [Arc("velocity-bound", 2, 0.1, 0.8, -1), Arc("control-bound", 2, 0.8, 1, 1)] + arcs[6:]
-    with pytest.raises(StructureError, match="needs one other joint on a velocity-bound arc"):
+    with pytest.raises(StructureError, match="needs the other joints on velocity-bound arcs"):
         Structure(tuple(shifted), 1.0)
 
 
@@ -98,7 +99,7 @@ def test_random_maneuver_with_a_cruise_is_certified(certified):
     sh = certified.result.shooting
     assert sh.structure.has_cruise_arcs and sh.verification["passed"]
     (block,) = sh.as_dict()["second_criterion"]
-    assert block["riding_joint"] == 2 and block["joints"] == [1, 3]
+    assert block["riding_joints"] == [2] and block["joints"] == [1, 3]
     t1, t2 = block["interval"]
     on = (sh.t > t1 + 1e-9) & (sh.t < t2 - 1e-9)
     assert np.max(np.abs(sh.costate[on][:, free_slots([0, 2])])) < 1e-10
@@ -148,3 +149,36 @@ def test_cruise_figure_shades_the_cruise(certified):
     spans = [p for ax in fig.axes for p in ax.patches if p.get_gid() == "cruise"]
     assert len(spans) == 6  # one cruise, in all six panels
     assert sum(line.get_gid() == "certified" for ax in fig.axes for line in ax.lines) == 6
+
+
+def _synthetic(n: int = 41):
+    """A collocation-like solution: joint 2 rides its lower bound on grid points 5..34, where the
+    other joints' switching functions vanish; joint 1 reaches its upper bound at point 25, inside
+    the cruise, and stays there to point 38."""
+    from types import SimpleNamespace
+
+    t = np.linspace(0, 1, n)
+    x = np.zeros((n, 7))
+    x[5:35, 4] = -1.5
+    x[25:39, 3] = 3.0
+    u = np.full((n, 3), 7.5)
+    u[5:35] = 1.0
+    w = np.ones((n, 3))
+    w[5:35, [0, 2]] = 0.0
+    sol = SimpleNamespace(t=t, x=x, u=u, tf=1.0, switching_functions=lambda: w,
+                          problem=SimpleNamespace(objective="time", qd_max=np.array([3.0, 1.5, 5.2]), q_max=None,
+                                                  umax=7.5))
+    return sol
+
+
+def test_a_free_joint_on_its_bound_past_the_cruise_end_continues_on_it():
+    """The part of joint 1's velocity-bound run inside the cruise is free motion; its part after the
+    cruise is a velocity-bound arc that starts where the cruise ends."""
+    from r3lib.indirect.reader import Tolerances, read_structure
+
+    sol = _synthetic()
+    s = read_structure(sol, Tolerances(cruise=0.02))
+    kinds = [a.kind for a in s.joint_arcs(1)]
+    assert kinds[:3] == ["control-bound", "cruise", "velocity-bound"]
+    cruise, after = s.joint_arcs(1)[1:3]
+    assert cruise.end == after.start == s.joint_arcs(2)[1].end

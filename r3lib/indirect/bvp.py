@@ -103,16 +103,23 @@ class Layout:
         start = self.lengths.stop
         return slice(start, start + len(self.entries))
 
+    def _cruise_sizes(self) -> list[int]:
+        """Unknowns of each cruise: q and qd of its free joints."""
+        laws = self.structure.interval_laws()
+        return [len(_cruise_slots(laws[i])) for i in self.cruises]
+
     @property
     def cruise_states(self) -> slice:
-        """x_F(t2+) of every cruise (:mod:`r3lib.indirect.cruise`, CRUISE_UNKNOWNS each)."""
+        """x_F(t2+) of every cruise (:mod:`r3lib.indirect.cruise`, 2 per free joint)."""
         start = self.nus.stop
-        return slice(start, start + CRUISE_UNKNOWNS * len(self.cruises))
+        return slice(start, start + sum(self._cruise_sizes()))
 
     def cruise_end(self, event: int) -> slice:
         """The entries of z holding x_F(t2+) of the cruise that event ``event`` ends."""
-        start = self.cruise_states.start + CRUISE_UNKNOWNS * self.cruises.index(event)
-        return slice(start, start + CRUISE_UNKNOWNS)
+        sizes = self._cruise_sizes()
+        k = self.cruises.index(event)
+        start = self.cruise_states.start + sum(sizes[:k])
+        return slice(start, start + sizes[k])
 
     @property
     def size(self) -> int:
@@ -224,10 +231,6 @@ def make_layout(problem: Problem, structure: Structure, nodes: int = 15, node_ti
     return Layout(structure, segments, entries, cruises)
 
 
-CRUISE_UNKNOWNS = 4
-"""x_F(t2+) of a cruise: q and qd of its two free joints (:mod:`r3lib.indirect.cruise`)."""
-
-
 def cruise_change(laws: list, i: int) -> str | None:
     """'entry' if event i starts a cruise (the laws after it have cruising joints, those before it
     none), 'exit' if it ends one, else None."""
@@ -238,6 +241,40 @@ def cruise_change(laws: list, i: int) -> str | None:
 def _cruise_slots(law) -> list[int]:
     """Indices into x (and, shifted by 6, into lambda) of the free joints' states on a cruise law."""
     return free_slots(cruise_joints(law)[1])
+
+
+def cruise_entries(law_after, slots: list[int]) -> list[int]:
+    """Positions in ``slots`` (:func:`_cruise_slots`) of the velocities of free joints that go on
+    their velocity bound at the cruise's exit (``law_after`` the law after it): there x_F(t2+) holds
+    the jump nu of that entry instead (the velocity is on the bound)."""
+    return [k for k, i in enumerate(slots) if i >= 3 and cond.law_kind(law_after[i - 3]) == "velocity"]
+
+
+def _cruise_exit_values(problem: Problem, law_after, slots: list[int], unknowns) -> ca.MX:
+    """x_F(t2+) and lambda_F(t2+) at a cruise's exit from its unknowns: the states, lambda_F = 0; for
+    a free joint that goes on its velocity bound there qd = +-qd_max and the BDD entry jump
+    lambda_qd = -2 nu qd (from 0) with nu the unknown in its place."""
+    onto = cruise_entries(law_after, slots)
+    x_part, lam_part = [], []
+    for k, i in enumerate(slots):
+        if k in onto:
+            qd = cond.law_side(law_after[i - 3]) * problem.qd_max[i - 3]
+            x_part.append(qd)
+            lam_part.append(-2 * unknowns[k] * qd)
+        else:
+            x_part.append(unknowns[k])
+            lam_part.append(0)
+    return ca.vertcat(*x_part, *lam_part)
+
+
+def cruise_jumps(layout: Layout, z: np.ndarray) -> list[float]:
+    """The jumps nu of the velocity entries at the exits of the cruises (each >= 0)."""
+    laws = layout.structure.interval_laws()
+    out = []
+    for i in layout.cruises:
+        values = z[layout.cruise_end(i)]
+        out += [float(values[k]) for k in cruise_entries(laws[i + 1], _cruise_slots(laws[i]))]
+    return out
 
 
 def _with_slots(y, slots: list[int], values) -> ca.MX:
@@ -364,10 +401,11 @@ def build_residual(problem: Problem, layout: Layout, cvodes: CvodesOptions = Cvo
             change = cruise_change(laws, seg.interval)
             if change == "entry":  # lambda_F(t1-) = 0 (the free joints' states at t1 are free)
                 res += [y_end[cond.NX + i] for i in _cruise_slots(laws[seg.interval + 1])]
-            elif change == "exit":  # x_F(t2+) are unknowns, lambda_F(t2+) = 0
+            elif change == "exit":  # x_F(t2+) are unknowns, lambda_F(t2+) = 0 (but for entries, below)
                 slots = _cruise_slots(laws[seg.interval])
                 y_plus = _with_slots(y_plus, slots + [cond.NX + i for i in slots],
-                                     ca.vertcat(z[layout.cruise_end(seg.interval)], ca.MX.zeros(len(slots))))
+                                     _cruise_exit_values(problem, laws[seg.interval + 1], slots,
+                                                         z[layout.cruise_end(seg.interval)]))
             y_end = y_plus
         if s + 1 < layout.n_segments:
             y = z[layout.node(s + 1)]

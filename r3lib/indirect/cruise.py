@@ -1,32 +1,38 @@
 """Cruise arcs: joints that minimum time leaves free while another joint rides its velocity bound (issue 12).
 
-**Why such joints are free.**  Let joint c ride its velocity bound, qd_c = +-qd_c,max, on
-[t1, t2] (BDD, :mod:`r3lib.indirect.conditions`), and let the other joints F have controls
-inside their bounds there.  With qdd = a + B u and B = M^-1 D invertible, the minimum-time
-conditions dH/du = 0 of all three controls read B^T (lambda_qd + 2 qd_c eta_c e_c) = 0, so
+**Why such joints are free.**  Let the joints C (one or two) ride their velocity bounds,
+qd_c = +-qd_c,max, on [t1, t2] (BDD, :mod:`r3lib.indirect.conditions`), and let the controls of the
+other joints F lie inside their bounds there.  With qdd = a + B u and B = M^-1 D invertible, the
+minimum-time conditions dH/du = 0 of all three controls read
+B^T (lambda_qd + sum_C 2 qd_c eta_c e_c) = 0, so
 
     lambda_qd,F = 0,   lambda_qd,c = -2 qd_c eta_c,                                   (C1)
 
 and lambda' = -H_x (u, eta fixed) gives lambda_q' = 0, lambda_qd,c' = -lambda_q,c and
 lambda_qd,F' = -lambda_q,F.  H = -1 on the arc with qd_F varying forces lambda_q,F = 0 and
-lambda_q,c qd_c = -1.  So all three switching functions vanish on the arc, the adjoints of the
-free joints vanish identically, and none of it depends on x_F or u_F: minimum time does not
-determine u_F there.  Where a joint is on a bang arc instead, W_j != 0 and lambda_qd != 0.
+sum_C lambda_q,c qd_c = -1.  So all three switching functions vanish on the arc, the adjoints of
+the free joints vanish identically, and none of it depends on x_F or u_F: minimum time does not
+determine u_F there.  Where a joint is on a bang arc instead, W_j != 0 and lambda_qd != 0.  A free
+joint may itself reach its velocity bound on the cruise (then that is part of its free motion) and
+stay on it after the cruise (then its velocity-bound arc starts where the cruise ends), or come
+from it (its arc ends where the cruise starts).
 
 **The BVP.**  The minimum-time motion splits into the arcs before t1 (every joint accelerating),
 the cruise, and the arcs after t2.  The transversality of the free joints' states at t1 and t2
 gives the conditions (:func:`r3lib.indirect.bvp.build_residual`):
 
-* entry t1 (joint c enters its bound): the velocity entry's conditions and lambda_F(t1-) = 0
+* entry t1 (a riding joint enters its bound): the velocity entry's conditions and lambda_F(t1-) = 0
   (2 per free joint; the shooting keeps lambda_F = 0 on the cruise);
-* exit t2: eta_c(t2-) = 0, and the free joints' states x_F(t2+) are unknowns (2 per free joint).
+* exit t2 (a riding joint leaves its bound): eta(t2-) = 0 of that joint, and the free joints'
+  states x_F(t2+) are unknowns (2 per free joint); a free joint that goes on its velocity bound
+  there has qd on the bound and the entry jump -2 nu qd on lambda_qd instead, nu the unknown.
 
 On the cruise the BVP integrates only what the conditions need (:func:`cruise_expressions`):
-q_c' = qd_c, qd_c' = 0 and the adjoints above, with x_F held; the square system then fixes tf,
+q_C' = qd_C, qd_C' = 0 and the adjoints above, with x_F held; the square system then fixes tf,
 the junctions and x_F(t1), x_F(t2).
 
 **The second criterion** chooses the free joints' motion from x_F(t1) to x_F(t2) in t2 - t1 with
-joint c on its bound: the least control energy int sum u_i^2 dt (J2 of eq. 7) that keeps every
+the riding joints on their bounds: the least control energy int sum u_i^2 dt (J2 of eq. 7) that keeps every
 bound, over controls of the free joints linear between the CRUISE_INTERVALS + 1 points of a uniform
 mesh, found by direct multiple shooting with IPOPT (:func:`connect`).  Its states are integrated
 by CVODES, so the spliced motion satisfies the state equations to the integrator's accuracy.
@@ -41,7 +47,7 @@ import numpy as np
 from ..errors import ConvergenceError
 from ..model import integrand
 from .families import NX, ParametricProblem, split_dynamics
-from .grid_runs import Tolerances, constrained_runs
+from .grid_runs import Tolerances, constrained_runs, true_runs
 
 CRUISE_INTERVALS = 32
 """Mesh intervals of the second criterion's controls on a cruise (:func:`connect`)."""
@@ -62,8 +68,8 @@ def cruise_joints(law) -> tuple[list[int], list[int]]:
     """(riding, free): the joints (0-based) on their velocity bound and the cruising ones of a law."""
     riding = [i for i, e in enumerate(law) if e.rstrip("+-") == "velocity"]
     free = [i for i, e in enumerate(law) if e == "cruise"]
-    if len(riding) != 1 or len(free) != 2:
-        raise ValueError(f"a cruise law has one joint on its velocity bound and two cruising, got {law}")
+    if not riding or not free or len(riding) + len(free) != 3:
+        raise ValueError(f"a cruise law has every joint on its velocity bound or cruising, both kinds, got {law}")
     return riding, free
 
 
@@ -72,49 +78,66 @@ def free_slots(free: list[int]) -> list[int]:
     return sorted(list(free) + [3 + j for j in free])
 
 
+def _boundary_controls(a, b, riding: list[int], free: list[int], u_free):
+    """u (3) with the free joints' controls ``u_free`` and the riding joints' from qdd_C = 0:
+    B_CC u_C = -a_C - B_CF u_F."""
+    rhs = -ca.vertcat(*[a[c] + sum(b[c, j] * u_free[k] for k, j in enumerate(free)) for c in riding])
+    u_c = ca.solve(b[riding, riding], rhs)
+    return ca.vertcat(*[u_c[riding.index(i)] if i in riding else u_free[free.index(i)] for i in range(3)])
+
+
 def cruise_expressions(problem: ParametricProblem, law, x, lam) -> dict:
     """u, eta, x', lambda', H, W and W~ of the BVP on a cruise (eq. C1 and what follows it): the
-    riding joint c and the adjoints exactly, the free joints held (their motion is the second
-    criterion's, :func:`connect`), u_F = 0 and the boundary control u_c that goes with it."""
-    (c,), free = cruise_joints(law)
+    riding joints C and the adjoints exactly, the free joints held (their motion is the second
+    criterion's, :func:`connect`), u_F = 0 and the boundary controls u_C that go with it."""
+    riding, free = cruise_joints(law)
     slots = free_slots(free)
     lam0 = ca.vertcat(*[0 * lam[i] if i in slots else lam[i] for i in range(NX)])  # lambda_F = 0
     a, b = split_dynamics(x, problem.load)
-    u = ca.vertcat(*[-a[c] / b[c, c] if i == c else 0 * x[0] for i in range(3)])
-    eta = ca.vertcat(*[-lam0[3 + c] / (2 * x[3 + c]) if i == c else 0 * x[0] for i in range(3)])
-    xdot = ca.vertcat(*[x[3 + c] if i == c else 0 * x[0] for i in range(3)], ca.DM.zeros(3))
-    lamdot = ca.vertcat(ca.DM.zeros(3), *[-lam0[c] if i == c else 0 * x[0] for i in range(3)])
-    return {"u": u, "eta": eta, "xdot": xdot, "lamdot": lamdot, "h": lam0[c] * x[3 + c],
+    u = _boundary_controls(a, b, riding, free, ca.DM.zeros(len(free)))
+    eta = ca.vertcat(*[-lam0[3 + i] / (2 * x[3 + i]) if i in riding else 0 * x[0] for i in range(3)])
+    xdot = ca.vertcat(*[x[3 + i] if i in riding else 0 * x[0] for i in range(3)], ca.DM.zeros(3))
+    lamdot = ca.vertcat(ca.DM.zeros(3), *[-lam0[i] if i in riding else 0 * x[0] for i in range(3)])
+    return {"u": u, "eta": eta, "xdot": xdot, "lamdot": lamdot, "h": sum(lam0[c] * x[3 + c] for c in riding),
             "w": ca.mtimes(b.T, lam0[3:6]), "w_tilde": ca.DM.zeros(3)}
 
 
 CRUISE_POINTS = 5
-"""Fewest grid points of a velocity-bound run that the structure reader takes for a cruise."""
+"""Fewest grid points of a cruise that the structure reader reads as one."""
 
 
-def cruise_runs(sol, tol: Tolerances) -> list[tuple[int, int, int]]:
-    """(first, last, joint) of the velocity-bound runs that are cruises (``tol.cruise``): on the
-    run's inner grid points |W_j| <= tol.cruise max_t |W_j| for both other joints (W from the
-    collocation's adjoint estimates; all three vanish on a cruise, :mod:`r3lib.indirect.cruise`)."""
+def cruise_runs(sol, tol: Tolerances) -> list[tuple[int, int, tuple[int, ...]]]:
+    """(first, last, riding joints) of the cruises of a collocation solution (``tol.cruise``): runs of
+    at least CRUISE_POINTS grid points on which the same joints (1-based) ride their velocity bounds
+    and every other joint's switching function estimate stays below ``tol.cruise`` times its largest
+    magnitude (on a cruise they vanish, :mod:`r3lib.indirect.cruise`), cut to start where a riding
+    joint enters its bound and end where one leaves it; the riding joints are those on their
+    bounds all through (a joint on its bound in part of it moves freely there)."""
     problem = sol.problem
     if tol.cruise <= 0 or problem.objective != "time" or problem.qd_max is None:
         return []
     w = np.abs(sol.switching_functions())
-    scale = np.max(w, axis=0)
-    runs = [(a, b, c) for c in range(3) for a, b, _ in
-            constrained_runs(sol.x[:, 3 + c], problem.qd_max[c], tol, f"qd{c + 1}", sol.t, touches=True)]
+    small = w <= tol.cruise * np.max(w, axis=0)
+    on = np.zeros(w.shape, dtype=bool)
+    starts, ends = set(), set()
+    for c in range(3):
+        for a, b, _ in constrained_runs(sol.x[:, 3 + c], problem.qd_max[c], tol, f"qd{c + 1}", sol.t, touches=True):
+            on[a : b + 1, c] = True
+            starts.add((a, c))
+            ends.add((b, c))
+    like = (on | small).all(axis=1) & on.any(axis=1) & ~on.all(axis=1)
     out = []
-    for a, b, c in runs:
-        inner = slice(a + 1, b)
-        inside_other = any(c2 != c and a2 <= a and b <= b2 for a2, b2, c2 in runs)  # two joints would ride
-        if b - a + 1 >= CRUISE_POINTS and not inside_other and all(np.max(w[inner, j]) <= tol.cruise * scale[j]
-                                                                   for j in range(3) if j != c):
-            out.append((a, b, c + 1))
-    kept = []  # a run inside a longer one belongs to its free motion
-    for a, b, c in sorted(out, key=lambda r: r[0] - r[1]):
-        if all(b < a0 or b0 < a for a0, b0, _ in kept):
-            kept.append((a, b, c))
-    return sorted(kept)
+    for lo, hi in true_runs(like):  # the cruise: from the first entry in the run to the last exit
+        entries = [k for k, c in starts if lo <= k <= hi]
+        exits = [k for k, c in ends if lo <= k <= hi]
+        if not entries or not exits:
+            continue
+        a, b = min(entries), max(exits)
+        riding = [c for c in range(3) if b >= a and on[a : b + 1, c].all()]  # one on its bound in part of it is free
+        if b - a + 1 >= CRUISE_POINTS and riding and len(riding) < 3 and any((a, c) in starts for c in riding) \
+                and any((b, c) in ends for c in riding):
+            out.append((a, b, tuple(c + 1 for c in riding)))
+    return out
 
 
 # --------------------------------------------------------------------------
@@ -154,15 +177,14 @@ class _CruiseOde:
 
 
 def _cruise_ode(law) -> _CruiseOde:
-    """x' = (qd, a + B u) with u_c from qdd_c = 0 and u_F = (1 - s) u_F0 + s u_F1, and the energy."""
-    (c,), free = cruise_joints(law)
+    """x' = (qd, a + B u) with u_C from qdd_C = 0 and u_F = (1 - s) u_F0 + s u_F1, and the integrals."""
+    riding, free = cruise_joints(law)
+    n = len(free)
     x, s = ca.SX.sym("x", NX), ca.SX.sym("s")
-    u0, u1, h, d = ca.SX.sym("u0", 2), ca.SX.sym("u1", 2), ca.SX.sym("h"), ca.SX.sym("d", 3)
-    uf = ca.SX.sym("uf", 2)
+    u0, u1, h, d = ca.SX.sym("u0", n), ca.SX.sym("u1", n), ca.SX.sym("h"), ca.SX.sym("d", 3)
+    uf = ca.SX.sym("uf", n)
     a, b = split_dynamics(x, d[0])
-    u_c = (-a[c] - sum(b[c, j] * uf[k] for k, j in enumerate(free))) / b[c, c]
-    control = ca.Function("cruise_u", [x, uf, d], [ca.vertcat(*[u_c if i == c else uf[free.index(i)]
-                                                               for i in range(3)])])
+    control = ca.Function("cruise_u", [x, uf, d], [_boundary_controls(a, b, riding, free, uf)])
     u_s = control(x, (1 - s) * u0 + s * u1, d)
     qdd = a + ca.mtimes(b, u_s)
     e = ca.SX.sym("e", 2)
@@ -177,7 +199,7 @@ def connect(problem, law, x1: np.ndarray, x2_free: np.ndarray, duration: float,
     ``x2_free`` (q and qd in :func:`free_slots` order) at t1 + ``duration``, the riding joint on
     its bound, least int sum u_i^2 dt, every bound kept with :data:`BOUND_MARGIN` at the mesh
     points (direct multiple shooting, IPOPT).  Raises ConvergenceError if IPOPT fails."""
-    (c,), free = cruise_joints(law)
+    riding, free = cruise_joints(law)
     slots = free_slots(free)
     ode = _cruise_ode(law)
     step = ode.steps()
@@ -185,7 +207,7 @@ def connect(problem, law, x1: np.ndarray, x2_free: np.ndarray, duration: float,
     h = duration / intervals
     keep = 1 - BOUND_MARGIN
     opti = ca.Opti()
-    uf = opti.variable(2, intervals + 1)
+    uf = opti.variable(len(free), intervals + 1)
     xs = opti.variable(NX, intervals + 1)
     opti.subject_to(xs[:, 0] == ca.DM(x1[:NX]))
     energy = 0
@@ -197,6 +219,8 @@ def connect(problem, law, x1: np.ndarray, x2_free: np.ndarray, duration: float,
     for k in range(intervals + 1):
         u_k = ode.control(xs[:, k], uf[:, k], d)
         opti.subject_to(opti.bounded(-keep * problem.umax, u_k, keep * problem.umax))
+        if k in (0, intervals):  # the states at the ends are given (a free joint may start or end on a bound)
+            continue
         for j in free:
             if problem.qd_max is not None:
                 opti.subject_to(opti.bounded(-keep * problem.qd_max[j], xs[3 + j, k], keep * problem.qd_max[j]))
@@ -204,7 +228,8 @@ def connect(problem, law, x1: np.ndarray, x2_free: np.ndarray, duration: float,
                 opti.subject_to(opti.bounded(-keep * problem.q_max[j], xs[j, k], keep * problem.q_max[j]))
     opti.minimize(energy)
     start = np.linspace(0, 1, intervals + 1)
-    opti.set_initial(xs, np.outer(x1[:NX], 1 - start) + np.outer(_end_guess(x1, slots, x2_free, c, duration), start))
+    opti.set_initial(xs, np.outer(x1[:NX], 1 - start) + np.outer(_end_guess(x1, slots, x2_free, riding, duration),
+                                                                   start))
     opti.set_initial(uf, 0.0)
     opti.solver("ipopt", {"print_time": False}, {"print_level": 0, "sb": "yes", "tol": 1e-10, "max_iter": 500,
                                                  "hessian_approximation": "limited-memory"})
@@ -214,15 +239,15 @@ def connect(problem, law, x1: np.ndarray, x2_free: np.ndarray, duration: float,
         raise ConvergenceError(f"the second criterion's connection on the cruise [{duration:.4g} s] did not "
                                f"converge: {opti.stats()['return_status']}") from err
     x = np.array(sol.value(xs)).T
-    u_f = np.array(sol.value(uf)).reshape(2, -1).T
+    u_f = np.array(sol.value(uf)).reshape(len(free), -1).T
     u = np.array([np.array(ode.control(x[k], u_f[k], d)).ravel() for k in range(intervals + 1)])
     return Connection(np.linspace(0, duration, intervals + 1), u, x, float(sol.value(energy)), tuple(law))
 
 
-def _end_guess(x1, slots, x2_free, c: int, duration: float) -> np.ndarray:
-    """x(t2) for the straight-line start of :func:`connect`: the riding joint moved on, x_F given."""
+def _end_guess(x1, slots, x2_free, riding: list[int], duration: float) -> np.ndarray:
+    """x(t2) for the straight-line start of :func:`connect`: the riding joints moved on, x_F given."""
     x2 = np.array(x1[:NX], dtype=float)
-    x2[c] += x1[3 + c] * duration
+    x2[riding] += x1[[3 + c for c in riding]] * duration
     x2[slots] = x2_free
     return x2
 

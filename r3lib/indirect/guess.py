@@ -11,7 +11,7 @@ import numpy as np
 
 from ..problem import Problem
 from . import conditions as cond
-from .bvp import Layout
+from .bvp import Layout, cruise_entries
 from .cruise import cruise_joints, free_slots
 from .integrators import segment_integrator
 from .structure import Structure
@@ -164,20 +164,27 @@ def initial_guess(problem: Problem, layout: Layout, sol) -> np.ndarray:
         else:
             z[layout.nus][n] = eta[k, j] if events[i].kind == "entry" else touch_nu(sol, events[i].kind, j, k)
     for i in layout.cruises:
-        _cruise_guess(problem, layout, sol, lam, z, i, times)
+        _cruise_guess(problem, layout, sol, (lam, eta), z, i, times)
     return z
 
 
-def _cruise_guess(problem: Problem, layout: Layout, sol, lam: np.ndarray, z: np.ndarray, i: int,
+def _cruise_guess(problem: Problem, layout: Layout, sol, adjoints: tuple, z: np.ndarray, i: int,
                   times: np.ndarray) -> None:
-    """x_F(t2+) of the cruise that event i ends from the collocation, and the node values inside
-    the cruise integrated from y(t1+) (x and the BDD adjoints of the collocation, lambda_F = 0)
-    with the BVP's cruise law (:func:`~r3lib.indirect.cruise.cruise_expressions`)."""
+    """x_F(t2+) of the cruise that event i ends from the collocation (the estimated eta where a
+    free joint goes on its velocity bound there, :func:`~r3lib.indirect.bvp.cruise_entries`), and the
+    node values inside the cruise integrated from y(t1+) (x and the BDD adjoints of the collocation,
+    lambda_F = 0) with the BVP's cruise law (:func:`~r3lib.indirect.cruise.cruise_expressions`)."""
+    lam, eta = adjoints
     events = layout.structure.events
     t1, t2 = events[i - 1].time, events[i].time  # a cruise is one interval: no event inside
-    law = layout.structure.interval_laws()[i]
+    laws = layout.structure.interval_laws()
+    law = laws[i]
     slots = free_slots(cruise_joints(law)[1])
-    z[layout.cruise_end(i)] = sol.state([t2])[0, slots]
+    end = sol.state([t2])[0, slots]
+    after = min(int(np.searchsorted(sol.t, t2)) + 1, len(sol.t) - 1)
+    for k in cruise_entries(laws[i + 1], slots):
+        end[k] = eta[after, slots[k] - 3]
+    z[layout.cruise_end(i)] = end
     y1 = np.r_[sol.state([t1])[0, : cond.NX], [np.interp(t1, sol.t, lam[:, k]) for k in range(cond.NX)]]
     y1[[cond.NX + k for k in slots]] = 0.0
     for s, seg in enumerate(layout.segments):

@@ -206,16 +206,17 @@ def _joint_arcs(sol, joint: int, tol: Tolerances,
         runs += [(a, b, s, "angle-bound") for a, b, s in
                  constrained_runs(sol.x[:, j], problem.q_max[j], tol, f"q{joint}", t, touches=time_optimal,
                                   touch_points=tol.angle_touch)]
-    mine = [(a, b) for a, b, c in cruises if c != joint]
-    runs = [r for r in runs if not any(a <= r[0] and r[1] <= b for a, b in mine)]  # the cruise's motion is free
-    runs += [(a, b, 0, "cruise") for a, b in mine]
-    runs.sort()
+    mine = [(a, b) for a, b, riding in cruises if joint not in riding]
+    runs = _outside_cruises(runs, mine, joint, t)
     _check_separation([(a, b, s) for a, b, s, _ in runs], f"joint {joint}")
+    runs = sorted(runs + [(a, b, 0, "cruise") for a, b in mine])
     touches = [(a, kind.split("-")[0]) for a, b, _, kind in runs if a == b]
     at = tuple(k for k, _ in touches)
     arcs, lo = [], 0
     for a, b, side, kind in (r for r in runs if r[0] < r[1]):
-        arcs += _control_segments(t, sol.u[:, j], problem.umax, lo, a - 1, t[a], tol, joint, problem.objective, at)
+        if a > lo:  # a cruise adjoins the velocity-bound arc of a free joint that it starts or ends
+            after_cruise = bool(arcs) and arcs[-1].kind == "cruise"
+            arcs += _segments_next_to_cruises(sol, j, lo, a - 1, tol, at, after_cruise, kind == "cruise")
         exit_k = b + 1  # first grid point off the bound
         arcs.append(Arc(kind, joint, t[a], t[exit_k], side))
         lo = exit_k
@@ -223,8 +224,53 @@ def _joint_arcs(sol, joint: int, tol: Tolerances,
     if lo >= n:
         raise StructureError(f"qd{joint} leaves its bound in the last grid interval: not resolved by the grid",
                              (t[n - 1], t[n]))
-    arcs += _control_segments(t, sol.u[:, j], problem.umax, lo, n, t[n], tol, joint, problem.objective, at)
+    arcs += _segments_next_to_cruises(sol, j, lo, n, tol, at, bool(arcs) and arcs[-1].kind == "cruise", False)
     return arcs, touches
+
+
+CRUISE_EDGE_POINTS = 2
+"""Unsaturated grid points next to a cruise that the reader gives to it: the collocation's free
+control starts (or stops) moving freely a grid point or two before the grid resolves the junction."""
+
+
+def _segments_next_to_cruises(sol, j: int, lo: int, hi: int, tol: Tolerances, touches: tuple,
+                              after_cruise: bool, before_cruise: bool) -> list[Arc]:
+    """The control arcs of joint j (0-based) on grid points lo..hi (to t[hi + 1], or tf at the end),
+    read without up to CRUISE_EDGE_POINTS unsaturated points at an end that adjoins a cruise."""
+    t, u, problem = sol.t, sol.u[:, j], sol.problem
+    t_start, t_end = t[lo], t[min(hi + 1, len(t) - 1)]
+    saturated = np.abs(u) >= problem.umax * (1 - tol.control)
+    for _ in range(CRUISE_EDGE_POINTS):
+        if before_cruise and hi > lo and not saturated[hi]:
+            hi -= 1
+        if after_cruise and lo < hi and not saturated[lo]:
+            lo += 1
+    arcs = _control_segments(t, u, problem.umax, lo, hi, t_end, tol, j + 1, problem.objective, touches)
+    if arcs and arcs[0].start != t_start:
+        arcs[0] = Arc(arcs[0].kind, arcs[0].joint, t_start, arcs[0].end, arcs[0].side)
+    return arcs
+
+
+def _outside_cruises(runs: list, cruises: list, joint: int, t: np.ndarray) -> list:
+    """A free joint's constrained runs with the parts inside the cruises dropped (the cruise's motion
+    is the second criterion's): a velocity-bound run across an end of a cruise keeps its part
+    outside, which then ends (or starts) with the cruise.  Refuses an angle bound across an end and a
+    run across a whole cruise (two joints would ride)."""
+    out = []
+    for r in runs:
+        a_r, b_r, side, kind = r
+        for a, b in cruises:
+            if b_r < a - 1 or b + 1 < a_r:
+                continue
+            if (a_r < a and b < b_r) or kind != "velocity-bound" or a_r == b_r:
+                raise StructureError(f"{'qd' if kind == 'velocity-bound' else 'q'}{joint} is on its bound across the "
+                                     f"cruise from t = {t[a]:.4g} to {t[b + 1]:.4g}: not implemented", (t[a], t[b + 1]))
+            if a <= a_r and b_r <= b:  # inside: part of the free motion
+                break
+            a_r, b_r = (a_r, a - 1) if a_r < a else (b + 1, b_r)
+        else:
+            out.append((a_r, b_r, side, kind))
+    return out
 
 
 def touch_time(t: np.ndarray, values: np.ndarray, k: int) -> float:
@@ -254,10 +300,12 @@ def read_structure(sol, tol: Tolerances | None = None) -> Structure:
     touches = tuple(Touch(j, touch_time(sol.t, v, k), int(np.sign(v[k])), kind) for j, k, kind, v in touch_points)
     refined = []
     junctions = [[refined_time(sol, a, b) for a, b in zip(arcs[:-1], arcs[1:])] for arcs in per_joint]
-    riding = {a.start: lo for arcs, times in zip(per_joint, junctions) for a, lo in zip(arcs[1:], times)
-              if a.kind == "velocity-bound"}
-    riding |= {a.end: hi for arcs, times in zip(per_joint, junctions) for a, hi in zip(arcs[:-1], times)
-               if a.kind == "velocity-bound"}
+    riding = {}  # grid time of a cruise's entry or exit -> the riding joint's refined junction time
+    for a, b, joints in cruises:
+        for c in joints:
+            arcs, times = per_joint[c - 1], junctions[c - 1]
+            riding |= {arc.start: v for arc, v in zip(arcs[1:], times) if arc.start == sol.t[a]}
+            riding |= {arc.end: v for arc, v in zip(arcs[:-1], times) if arc.end == sol.t[b + 1]}
     for arcs, times in zip(per_joint, junctions):
         times = [riding[b.start] if "cruise" in (a.kind, b.kind) else v for a, b, v in zip(arcs[:-1], arcs[1:], times)]
         bounds = [0.0] + times + [float(sol.tf)]

@@ -140,8 +140,8 @@ class ShootingSolution:
         the criterion and its value (:mod:`r3lib.indirect.cruise`)."""
         out = []
         for conn, i in zip(self.connections, self.layout.cruises):
-            (c,), free = cruise_joints(conn.law)
-            out.append({"riding_joint": c + 1, "joints": [j + 1 for j in free],
+            riding, free = cruise_joints(conn.law)
+            out.append({"riding_joints": [c + 1 for c in riding], "joints": [j + 1 for j in free],
                         "interval": [float(self.switching_times[i - 1]), float(self.switching_times[i])],
                         "criterion": CRUISE_CRITERION, "energy": conn.energy})
         return out

@@ -144,20 +144,23 @@ class Structure:
                 raise StructureError(f"a touch point of {s.variable} at t = {s.time:g} must lie inside a bang arc")
         for arc in self.arcs:
             if arc.kind == "cruise":
-                self.cruising_arc(arc)
+                self._check_cruise(arc)
 
-    def cruising_arc(self, arc: Arc) -> Arc:
-        """The velocity-bound arc of the cruising joint that a ``cruise`` arc spans: one other joint
-        rides its velocity bound over exactly [arc.start, arc.end], the third joint cruises too."""
+    def _check_cruise(self, arc: Arc) -> None:
+        """A ``cruise`` arc needs every other joint on a velocity-bound arc that covers it or on a
+        cruise arc over the same interval, at least one riding, one of the riding arcs starting where
+        it starts and one ending where it ends (the cruise's entry and exit)."""
         tol = 1e-12 * max(1.0, self.tf)
-        same = [a for a in self.arcs if a.joint != arc.joint and abs(a.start - arc.start) <= tol
-                and abs(a.end - arc.end) <= tol]
-        riding = [a for a in same if a.kind == "velocity-bound"]
-        if len(riding) != 1 or len(same) != 2 or any(a.kind not in ("velocity-bound", "cruise") for a in same):
-            raise StructureError(f"the cruise arc of joint {arc.joint} on [{arc.start:.4g}, {arc.end:.4g}] needs one "
-                                 "other joint on a velocity-bound arc and the third on a cruise arc over the same "
-                                 "interval")
-        return riding[0]
+        others = [self.arc_at(j, 0.5 * (arc.start + arc.end)) for j in (1, 2, 3) if j != arc.joint]
+        riding = [a for a in others if a.kind == "velocity-bound" and a.start <= arc.start + tol
+                  and a.end >= arc.end - tol]
+        cruising = [a for a in others if a.kind == "cruise" and abs(a.start - arc.start) <= tol
+                    and abs(a.end - arc.end) <= tol]
+        if not riding or len(riding) + len(cruising) != 2 or not any(abs(a.start - arc.start) <= tol for a in riding) \
+                or not any(abs(a.end - arc.end) <= tol for a in riding):
+            raise StructureError(f"the cruise arc of joint {arc.joint} on [{arc.start:.4g}, {arc.end:.4g}] needs the "
+                                 "other joints on velocity-bound arcs over it (one entering where it starts, one "
+                                 "leaving where it ends) or on cruise arcs over the same interval")
 
     def arc_at(self, joint: int, t: float) -> Arc:
         """The arc of ``joint`` that contains t (at a junction the later one)."""

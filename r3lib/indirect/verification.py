@@ -15,7 +15,7 @@ import numpy as np
 
 from ..problem import Problem
 from . import conditions as cond
-from .bvp import Layout
+from .bvp import Layout, cruise_jumps
 from .trajectory import Trajectory, control_jumps
 
 
@@ -172,7 +172,7 @@ def verify(problem: Problem, layout: Layout, z: np.ndarray, traj: Trajectory,
         "hamiltonian_max_deviation": float(np.max(np.abs(traj.H - h_ref))),
         "switching_sign_violation": _sign_violation(traj, kinds, sides),
         "eta_min": float(np.min(traj.eta[constrained])) if constrained.any() else 0.0,
-        "nu_min": float(np.min(nus)) if len(nus) else 0.0,
+        "nu_min": float(np.min(np.r_[nus, cruise_jumps(layout, z)])) if len(nus) or layout.cruises else 0.0,
         "bound_violation": bound_excess(problem, traj)[0],
         "angle_excess": angle_excess(problem, traj),
         "nu_minus_eta_entry": _nu_eta_gap(layout, nus, traj),
