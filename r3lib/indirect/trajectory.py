@@ -8,6 +8,7 @@ import numpy as np
 from ..problem import Problem
 from . import conditions as cond
 from .bvp import Layout
+from .cruise import connect, connection_samples, cruise_joints, free_slots
 from .integrators import NXL, CvodesOptions, segment_integrator
 
 
@@ -79,8 +80,6 @@ def with_cruise_connections(problem: Problem, layout: Layout, traj: Trajectory,
     BVP (linear in t), eta, H and W follow from them at the connection's states; the integrals
     after a cruise shift by what the connection adds.  Returns the trajectory, the connections
     and the largest mismatch of a connection (its mesh defects and its ends)."""
-    from .cruise import connect, connection_samples, cruise_joints, free_slots
-
     laws = layout.structure.interval_laws()
     connections, mismatch = [], 0.0
     for i in layout.cruises:
@@ -90,9 +89,10 @@ def with_cruise_connections(problem: Problem, layout: Layout, traj: Trajectory,
         slots = free_slots(cruise_joints(law)[1])
         t1, t2 = traj.t[rows[0]], traj.t[rows[-1]]
         x2 = traj.y[after[0], slots]
-        conn = connect(problem, law, traj.y[rows[0], : cond.NX], x2, t2 - t1)
+        conn = connect(problem, law, traj.y[rows[0], : cond.NX], x2, t2 - t1)  # x(t1) as the BVP has it
         tc, xc, uc, qc, gap = connection_samples(problem, conn, per_interval)
-        mismatch = max(mismatch, gap, float(np.max(np.abs(xc[-1, slots] - x2))))
+        x1 = traj.y[rows[0], : cond.NX]
+        mismatch = max(mismatch, gap, float(np.max(np.abs(xc[-1, slots] - x2))), float(np.max(np.abs(xc[0] - x1))))
         t_new = t1 + tc
         lam = np.column_stack([np.interp(t_new, traj.t[rows], traj.y[rows, cond.NX + k]) for k in range(cond.NX)])
         y_new = np.column_stack([xc, lam, traj.y[rows[0], NXL:] + qc])
