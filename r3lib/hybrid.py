@@ -274,9 +274,9 @@ class Outcome:
         value = f"tf = {self.tf:.10f} s" if name == "time" else f"{name} = {self.objective:.10g} (tf = {self.tf:g} s)"
         if self.certified:
             sh = self.result.shooting
-            chosen = "".join(f"; joints {', '.join(map(str, c['joints']))} chosen by the second criterion (least "
-                             f"energy) on [{c['interval'][0]:.4f}, {c['interval'][1]:.4f}] s while joint(s) "
-                             f"{', '.join(map(str, c['riding_joints']))} ride their velocity bounds"
+            chosen = "".join(f"; {_joints(c['joints'])} chosen by the second criterion (least energy) on "
+                             f"[{c['interval'][0]:.4f}, {c['interval'][1]:.4f}] s while {_joints(c['riding_joints'])} "
+                             f"{'rides its velocity bound' if len(c['riding_joints']) == 1 else 'ride their velocity bounds'}"
                              for c in sh.second_criterion())
             return (f"certified: {value}; {sh.structure.ns} switching points, {sh.iterations} Newton iterations"
                     + chosen)
@@ -286,6 +286,11 @@ class Outcome:
             line += (f"; regularized (epsilon = {self.regularized.problem.epsilon:g}) certified: "
                      f"t_min in [{lo:.6f}, {hi:.6f}] s")
         return line
+
+
+def _joints(joints: list[int]) -> str:
+    """'joint 2' or 'joints 1, 3'."""
+    return f"joint {joints[0]}" if len(joints) == 1 else f"joints {', '.join(map(str, joints))}"
 
 
 def _reader_label(tol: Tolerances) -> str:
