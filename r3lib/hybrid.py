@@ -17,7 +17,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from .collocation import PAPER_GRIDS, CollocationSolution, refine, solve_collocation
+from .collocation import PAPER_GRIDS, CollocationSolution, InfeasibleProblemError, refine, solve_collocation
 from .collocation.transcription import refined_grid
 from .errors import ConvergenceError, StructureError
 from .indirect import CrossCheck, NewtonOptions, ShootingSolution, Structure, Tolerances, read_structure, shoot
@@ -349,6 +349,23 @@ def _attempt(problem: Problem, sols: list, tol: Tolerances, nodes: int, options:
         return None, [], []
 
 
+def _paper_collocations(problem: Problem, grids, attempts: list) -> list[CollocationSolution]:
+    """The collocations on ``grids``, each warm-started from the last one that converged; a grid on
+    which IPOPT does not converge is skipped and named in ``attempts``.  Raises ConvergenceError
+    when none converges, and InfeasibleProblemError (bad input) at once."""
+    sols = []
+    for grid in grids:
+        try:
+            sols.append(solve_collocation(problem, grid, guess=sols[-1] if sols else None))
+        except InfeasibleProblemError:
+            raise
+        except ConvergenceError as err:
+            attempts.append(f"collocation on {grid} points skipped: {err}")
+    if not sols:
+        raise ConvergenceError("no collocation converged: " + "; ".join(attempts))
+    return sols
+
+
 def solve(problem: Problem, grids=PAPER_GRIDS, rounds: int = REFINEMENT_ROUNDS, nodes: int = 15,
           options: NewtonOptions = NewtonOptions(), regularize: bool = True) -> Outcome:
     """The hybrid method for any maneuver: collocation on ``grids``, then on each mesh the
@@ -365,8 +382,8 @@ def solve(problem: Problem, grids=PAPER_GRIDS, rounds: int = REFINEMENT_ROUNDS, 
     ConvergenceError only when no collocation converged at all, and ValueError
     (InfeasibleProblemError) for an infeasible problem such as a tf below the minimum time.
     """
-    sols = refine(problem, grids)
     attempts, spans, interior = [], [], []
+    sols = _paper_collocations(problem, grids, attempts)
     for round_ in range(rounds + 1):
         sol, where, interior, tried = sols[-1], [], [], []
         for tol in READER_TOLERANCES:

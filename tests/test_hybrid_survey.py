@@ -24,3 +24,24 @@ def test_load_1kg_is_refused_by_the_verification_with_its_message(outcomes):
     one = outcomes[1]
     assert one.structure is not None and one.result is None
     assert one.refusal and one.row()[2].endswith("shooting refused") and one.row()[3] == one.refusal
+
+
+def test_a_paper_grid_that_does_not_converge_is_skipped(monkeypatch):
+    """IPOPT stopping on one paper grid (here 47 points, as on one maneuver of chapter 7's slice)
+    does not cost the maneuver its result: the grid is named in the attempts and the next grid is
+    warm-started from the last one that converged."""
+    import r3lib.hybrid as hy
+    from r3lib.errors import ConvergenceError
+
+    real = hy.solve_collocation
+
+    def flaky(problem, grid, **kw):
+        if grid == 47:
+            raise ConvergenceError("IPOPT did not converge on 47 grid points: Solved_To_Acceptable_Level")
+        return real(problem, grid, **kw)
+
+    monkeypatch.setattr(hy, "solve_collocation", flaky)
+    outcome = hy.solve(hy.Problem(), regularize=False)
+    assert outcome.certified
+    assert [s.stats.grid for s in outcome.collocation][:4] == [7, 13, 21, 81]
+    assert any("collocation on 47 points skipped" in a for a in outcome.attempts)
