@@ -28,11 +28,12 @@ W~_i(t1-) (u_i+ - u_i-)) and the jump lambda(t1+) = lambda(t1-) - nu1 grad_x S_i
 eta_i(t1+) = nu2.  At the exit t2 lambda is continuous and eta_i(t2-) = 0, the same condition as
 W_i(t2) = 0 (H continuous, since W~_i = W_i + 2 q_i B_ii eta_i = 0 on the arc): one condition for t2.
 
-Cruises (minimum time, :mod:`~r3lib.indirect.cruise`): one joint rides its velocity bound while the
-other two are free.  At its entry the conditions lambda_F(t1-) = 0 join the velocity entry's (four,
-two per free joint); at its exit the free joints' states x_F(t2+) are unknowns of z (four).  On the
-cruise the shooting integrates the riding joint and the adjoints only; the free joints' motion is
-the second criterion's, computed after Newton.
+Cruises (minimum time, :mod:`~r3lib.indirect.cruise`): one or two joints ride their velocity bounds
+while the others are free.  At its entry the conditions lambda_F(t1-) = 0 join the velocity entry's
+(two per free joint); at its exit the free joints' states x_F(t2+) are unknowns of z (two per free
+joint; for a free joint that goes onto its velocity bound there, its entry jump nu instead of qd).
+On the cruise the shooting integrates the riding joints and the adjoints only; the free joints'
+motion is the second criterion's, computed after Newton.
 
 Junctions for minimum time (H linear in u): tangency and W~_i = 0 at an entry,
 eta_i = 0 at an exit, W~_j = 0 at a bang-bang switch, W~_j = dW~_j/dt = 0 at the
@@ -56,7 +57,7 @@ from ..errors import StructureError
 from ..problem import Problem
 from . import conditions as cond
 from .integrators import NXL, CvodesOptions, compile_laws, segment_integrator
-from .cruise import cruise_joints, free_slots
+from .cruise import cruise_slots
 from .structure import TOUCH_KINDS, Event, Structure
 
 
@@ -106,7 +107,7 @@ class Layout:
     def _cruise_sizes(self) -> list[int]:
         """Unknowns of each cruise: q and qd of its free joints."""
         laws = self.structure.interval_laws()
-        return [len(_cruise_slots(laws[i])) for i in self.cruises]
+        return [len(cruise_slots(laws[i])) for i in self.cruises]
 
     @property
     def cruise_states(self) -> slice:
@@ -238,13 +239,8 @@ def cruise_change(laws: list, i: int) -> str | None:
     return "entry" if after and not before else "exit" if before and not after else None
 
 
-def _cruise_slots(law) -> list[int]:
-    """Indices into x (and, shifted by 6, into lambda) of the free joints' states on a cruise law."""
-    return free_slots(cruise_joints(law)[1])
-
-
 def cruise_entries(law_after, slots: list[int]) -> list[int]:
-    """Positions in ``slots`` (:func:`_cruise_slots`) of the velocities of free joints that go on
+    """Positions in ``slots`` (:func:`~r3lib.indirect.cruise.cruise_slots`) of the velocities of free joints that go on
     their velocity bound at the cruise's exit (``law_after`` the law after it): there x_F(t2+) holds
     the jump nu of that entry instead (the velocity is on the bound)."""
     return [k for k, i in enumerate(slots) if i >= 3 and cond.law_kind(law_after[i - 3]) == "velocity"]
@@ -273,7 +269,7 @@ def cruise_jumps(layout: Layout, z: np.ndarray) -> list[float]:
     out = []
     for i in layout.cruises:
         values = z[layout.cruise_end(i)]
-        out += [float(values[k]) for k in cruise_entries(laws[i + 1], _cruise_slots(laws[i]))]
+        out += [float(values[k]) for k in cruise_entries(laws[i + 1], cruise_slots(laws[i]))]
     return out
 
 
@@ -400,9 +396,9 @@ def build_residual(problem: Problem, layout: Layout, cvodes: CvodesOptions = Cvo
             res += _junction_residuals(problem, event, laws[seg.interval], laws[seg.interval + 1], y_end, y_plus)
             change = cruise_change(laws, seg.interval)
             if change == "entry":  # lambda_F(t1-) = 0 (the free joints' states at t1 are free)
-                res += [y_end[cond.NX + i] for i in _cruise_slots(laws[seg.interval + 1])]
+                res += [y_end[cond.NX + i] for i in cruise_slots(laws[seg.interval + 1])]
             elif change == "exit":  # x_F(t2+) are unknowns, lambda_F(t2+) = 0 (but for entries, below)
-                slots = _cruise_slots(laws[seg.interval])
+                slots = cruise_slots(laws[seg.interval])
                 y_plus = _with_slots(y_plus, slots + [cond.NX + i for i in slots],
                                      _cruise_exit_values(problem, laws[seg.interval + 1], slots,
                                                          z[layout.cruise_end(seg.interval)]))

@@ -86,6 +86,11 @@ def _boundary_controls(a, b, riding: list[int], free: list[int], u_free):
     return ca.vertcat(*[u_c[riding.index(i)] if i in riding else u_free[free.index(i)] for i in range(3)])
 
 
+def cruise_slots(law) -> list[int]:
+    """Indices into x (and, shifted by 6, into lambda) of the free joints' q and qd on a cruise law."""
+    return free_slots(cruise_joints(law)[1])
+
+
 def cruise_expressions(problem: ParametricProblem, law, x, lam) -> dict:
     """u, eta, x', lambda', H, W and W~ of the BVP on a cruise (eq. C1 and what follows it): the
     riding joints C and the adjoints exactly, the free joints held (their motion is the second

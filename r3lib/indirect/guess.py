@@ -12,7 +12,7 @@ import numpy as np
 from ..problem import Problem
 from . import conditions as cond
 from .bvp import Layout, cruise_entries
-from .cruise import cruise_joints, free_slots
+from .cruise import cruise_slots
 from .integrators import segment_integrator
 from .structure import Structure
 
@@ -179,7 +179,7 @@ def _cruise_guess(problem: Problem, layout: Layout, sol, adjoints: tuple, z: np.
     t1, t2 = events[i - 1].time, events[i].time  # a cruise is one interval: no event inside
     laws = layout.structure.interval_laws()
     law = laws[i]
-    slots = free_slots(cruise_joints(law)[1])
+    slots = cruise_slots(law)
     end = sol.state([t2])[0, slots]
     after = min(int(np.searchsorted(sol.t, t2)) + 1, len(sol.t) - 1)
     for k in cruise_entries(laws[i + 1], slots):

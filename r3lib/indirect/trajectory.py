@@ -8,7 +8,7 @@ import numpy as np
 from ..problem import Problem
 from . import conditions as cond
 from .bvp import Layout
-from .cruise import connect, connection_samples, cruise_joints, free_slots
+from .cruise import connect, connection_samples, cruise_slots
 from .integrators import NXL, CvodesOptions, segment_integrator
 
 
@@ -86,7 +86,7 @@ def with_cruise_connections(problem: Problem, layout: Layout, traj: Trajectory,
         rows = np.flatnonzero(traj.interval == i)
         after = np.flatnonzero(traj.interval > i)
         law = laws[i]
-        slots = free_slots(cruise_joints(law)[1])
+        slots = cruise_slots(law)
         t1, t2 = traj.t[rows[0]], traj.t[rows[-1]]
         x2 = traj.y[after[0], slots]
         conn = connect(problem, law, traj.y[rows[0], : cond.NX], x2, t2 - t1)  # x(t1) as the BVP has it
