@@ -151,16 +151,16 @@ def test_cruise_figure_shades_the_cruise(certified):
     assert sum(line.get_gid() == "certified" for ax in fig.axes for line in ax.lines) == 6
 
 
-def _synthetic(n: int = 41):
+def _synthetic(n: int = 41, joint1_bound=slice(25, 39)):
     """A collocation-like solution: joint 2 rides its lower bound on grid points 5..34, where the
-    other joints' switching functions vanish; joint 1 reaches its upper bound at point 25, inside
-    the cruise, and stays there to point 38."""
+    other joints' switching functions vanish; joint 1 is on its upper velocity bound on the grid
+    points ``joint1_bound`` (by default from point 25, inside the cruise, to point 38)."""
     from types import SimpleNamespace
 
     t = np.linspace(0, 1, n)
     x = np.zeros((n, 7))
     x[5:35, 4] = -1.5
-    x[25:39, 3] = 3.0
+    x[joint1_bound, 3] = 3.0
     u = np.full((n, 3), 7.5)
     u[5:35] = 1.0
     w = np.ones((n, 3))
@@ -182,3 +182,48 @@ def test_a_free_joint_on_its_bound_past_the_cruise_end_continues_on_it():
     assert kinds[:3] == ["control-bound", "cruise", "velocity-bound"]
     cruise, after = s.joint_arcs(1)[1:3]
     assert cruise.end == after.start == s.joint_arcs(2)[1].end
+
+
+def _joint1_kinds(sol) -> list[tuple[str, int]]:
+    from r3lib.indirect.reader import Tolerances, read_structure
+
+    return [(a.kind, a.side) for a in read_structure(sol, Tolerances(cruise=0.02)).joint_arcs(1)]
+
+
+def test_a_free_joint_touching_its_bound_inside_the_cruise_moves_freely():
+    """A touch point of joint 1's velocity bound inside the cruise is part of its free motion."""
+    assert _joint1_kinds(_synthetic(joint1_bound=slice(20, 21))) == [("control-bound", 1), ("cruise", 0),
+                                                                    ("control-bound", 1)]
+
+
+def test_a_free_joint_leaving_its_bound_a_grid_point_before_the_cruise_leaves_it_as_the_cruise_starts():
+    """Joint 1 on its bound at points 2..3 and unsaturated at point 4, the last before the cruise: its
+    velocity-bound arc ends where the cruise starts (the free joint comes from its bound)."""
+    sol = _synthetic(joint1_bound=slice(2, 4))
+    sol.u[4, 0] = 0.3
+    from r3lib.indirect.reader import Tolerances, read_structure
+
+    s = read_structure(sol, Tolerances(cruise=0.02))
+    arcs = s.joint_arcs(1)
+    assert [(a.kind, a.side) for a in arcs] == [("control-bound", 1), ("velocity-bound", 1), ("cruise", 0),
+                                              ("control-bound", 1)]
+    assert arcs[1].end == arcs[2].start == s.joint_arcs(2)[1].start
+
+
+@pytest.mark.parametrize("w_before", [0.0, 1.0])
+def test_a_saturated_point_before_the_cruise_goes_to_the_arc_before_only_where_its_w_vanishes(w_before):
+    """u1 = -u_max at the last grid point before the cruise: where joint 1's switching function
+    estimate is already as small as on the cruise, the point is the free motion's start inside the
+    junction's grid interval and the +u_max arc runs to the cruise; where it is not, the reader keeps
+    a -u_max arc there (or refuses the one-point arc)."""
+    sol = _synthetic(joint1_bound=slice(0, 0))
+    sol.u[4, 0] = -7.5
+    sol.switching_functions()[4, 0] = w_before
+    try:
+        kinds = _joint1_kinds(sol)
+    except StructureError:
+        kinds = None
+    if w_before == 0.0:
+        assert kinds == [("control-bound", 1), ("cruise", 0), ("control-bound", 1)]
+    else:
+        assert kinds is None or ("control-bound", -1) in kinds

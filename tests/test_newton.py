@@ -3,7 +3,9 @@ from __future__ import annotations
 
 import casadi as ca
 import numpy as np
+import pytest
 
+from r3lib.errors import ConvergenceError
 from r3lib.indirect.newton import NewtonOptions, damped_newton
 
 
@@ -32,3 +34,12 @@ def test_a_rejected_trial_after_a_rank1_update_takes_a_new_jacobian():
 def test_plain_convergence():
     z, _ = damped_newton(_quadratic(), np.array([3.0]), np.array([1e-4]))
     assert abs(z[0] - 1) < 1e-12
+
+
+def test_a_singular_newton_matrix_is_a_convergence_failure():
+    """F(z) = (z1 + z2, 2 z1 + 2 z2 - 1) has a singular Jacobian everywhere (and no root): Newton
+    says so as a ConvergenceError, the structure's failure, never as an internal error."""
+    z = ca.SX.sym("z", 2)
+    residual = ca.Function("F", [z], [ca.vertcat(z[0] + z[1], 2 * z[0] + 2 * z[1] - 1)])
+    with pytest.raises(ConvergenceError, match="singular"):
+        damped_newton(residual, np.array([0.3, 0.2]), np.array([1e-4, 1e-4]))

@@ -122,7 +122,14 @@ def damped_newton(residual: ca.Function, z0: np.ndarray, floors: np.ndarray,
     for it in range(1, options.max_iter + 1):
         if j is None:
             j, updated = _jacobian(jac, z, f, it, history), False
-        dz = -np.linalg.solve(j, f)  # LAPACK's LU; importing scipy.linalg would cost 0.1-0.2 s per process
+        try:
+            dz = -np.linalg.solve(j, f)  # LAPACK's LU; importing scipy.linalg would cost 0.1-0.2 s per process
+        except np.linalg.LinAlgError:
+            if updated:  # the rank-1 update made it singular: a new Jacobian
+                j = None
+                continue
+            raise ConvergenceError(f"the Newton matrix is singular in iteration {it}: the conditions of this "
+                                   "structure do not fix all its unknowns there", {"history": history, "z": z})
         scale = np.maximum(np.abs(z), floors)
         norm = float(np.max(np.abs(dz) / scale))
         if np.max(np.abs(f)) < options.residual_tol and (

@@ -214,11 +214,16 @@ def _joint_arcs(sol, joint: int, tol: Tolerances,
     at = tuple(k for k, _ in touches)
     arcs, lo = [], 0
     for a, b, side, kind in (r for r in runs if r[0] < r[1]):
-        if a > lo:  # a cruise adjoins the velocity-bound arc of a free joint that it starts or ends
+        start = t[a]
+        if a > lo and _between_bound_and_cruise(sol, j, lo, a - 1, tol, arcs[-1].kind if arcs else "", kind):
+            start = t[lo] if kind == "velocity-bound" else start  # it goes onto its bound as the cruise ends
+            arcs[-1] = arcs[-1] if kind == "velocity-bound" else Arc(arcs[-1].kind, joint, arcs[-1].start, t[a],
+                                                                     arcs[-1].side)  # it leaves it as one starts
+        elif a > lo:  # a cruise adjoins the velocity-bound arc of a free joint that it starts or ends
             after_cruise = bool(arcs) and arcs[-1].kind == "cruise"
             arcs += _segments_next_to_cruises(sol, j, lo, a - 1, tol, at, after_cruise, kind == "cruise")
         exit_k = b + 1  # first grid point off the bound
-        arcs.append(Arc(kind, joint, t[a], t[exit_k], side))
+        arcs.append(Arc(kind, joint, start, t[exit_k], side))
         lo = exit_k
     n = len(t) - 1
     if lo >= n:
@@ -233,17 +238,32 @@ CRUISE_EDGE_POINTS = 2
 control starts (or stops) moving freely a grid point or two before the grid resolves the junction."""
 
 
+def _between_bound_and_cruise(sol, j: int, lo: int, hi: int, tol: Tolerances, before: str, after: str) -> bool:
+    """True when grid points lo..hi of joint j (0-based) lie between its velocity-bound arc and a
+    cruise, are at most CRUISE_EDGE_POINTS, and none has a saturated control: the collocation's
+    free joint leaves its bound (or reaches it) a grid point early, and the reader lets its arc end
+    (or start) with the cruise, as the free motion allows."""
+    saturated = np.abs(sol.u[lo : hi + 1, j]) >= sol.problem.umax * (1 - tol.control)
+    return {before, after} == {"cruise", "velocity-bound"} and hi - lo + 1 <= CRUISE_EDGE_POINTS \
+        and not saturated.any()
+
+
 def _segments_next_to_cruises(sol, j: int, lo: int, hi: int, tol: Tolerances, touches: tuple,
                               after_cruise: bool, before_cruise: bool) -> list[Arc]:
     """The control arcs of joint j (0-based) on grid points lo..hi (to t[hi + 1], or tf at the end),
-    read without up to CRUISE_EDGE_POINTS unsaturated points at an end that adjoins a cruise."""
+    read without up to CRUISE_EDGE_POINTS points at an end that adjoins a cruise where the control is
+    unsaturated or its switching function estimate already as small as on a cruise (``tol.cruise``):
+    the collocation's free motion there starts (or ends) inside the grid interval of the junction."""
     t, u, problem = sol.t, sol.u[:, j], sol.problem
     t_start, t_end = t[lo], t[min(hi + 1, len(t) - 1)]
-    saturated = np.abs(u) >= problem.umax * (1 - tol.control)
+    edge = np.abs(u) < problem.umax * (1 - tol.control)
+    if before_cruise or after_cruise:
+        w = np.abs(sol.switching_functions()[:, j])
+        edge |= w <= tol.cruise * np.max(w)
     for _ in range(CRUISE_EDGE_POINTS):
-        if before_cruise and hi > lo and not saturated[hi]:
+        if before_cruise and hi > lo and edge[hi]:
             hi -= 1
-        if after_cruise and lo < hi and not saturated[lo]:
+        if after_cruise and lo < hi and edge[lo]:
             lo += 1
     arcs = _control_segments(t, u, problem.umax, lo, hi, t_end, tol, j + 1, problem.objective, touches)
     if arcs and arcs[0].start != t_start:
@@ -262,11 +282,12 @@ def _outside_cruises(runs: list, cruises: list, joint: int, t: np.ndarray) -> li
         for a, b in cruises:
             if b_r < a - 1 or b + 1 < a_r:
                 continue
-            if (a_r < a and b < b_r) or kind != "velocity-bound" or a_r == b_r:
-                raise StructureError(f"{'qd' if kind == 'velocity-bound' else 'q'}{joint} is on its bound across the "
-                                     f"cruise from t = {t[a]:.4g} to {t[b + 1]:.4g}: not implemented", (t[a], t[b + 1]))
-            if a <= a_r and b_r <= b:  # inside: part of the free motion
+            if a <= a_r and b_r <= b:  # inside (a touch point too): part of the free motion
                 break
+            if (a_r < a and b < b_r) or kind != "velocity-bound" or a_r == b_r:
+                where = "across the" if a_r < a and b < b_r else "at an end of the"
+                raise StructureError(f"{'qd' if kind == 'velocity-bound' else 'q'}{joint} is on its bound {where} "
+                                     f"cruise from t = {t[a]:.4g} to {t[b + 1]:.4g}: not implemented", (t[a], t[b + 1]))
             a_r, b_r = (a_r, a - 1) if a_r < a else (b + 1, b_r)
         else:
             out.append((a_r, b_r, side, kind))
