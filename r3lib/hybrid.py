@@ -185,11 +185,18 @@ CRUISE_TOLERANCES = tuple(replace(tol, cruise=CRUISE_SWITCHING) for tol in (Tole
 """The default and the bridging reader with long velocity-bound arcs whose neighbours' switching
 functions vanish read as cruises (:mod:`r3lib.indirect.cruise`)."""
 
-READER_TOLERANCES = (Tolerances(), BRIDGING_TOLERANCES, *CRUISE_TOLERANCES, ANGLE_ARC_TOLERANCES)
+CRUISE_NOISY_SWITCHING = 0.15
+"""The reader's cruise test once more, looser: on a long cruise the collocation's switching function
+estimates of the free joints are noisy (up to 10 % of their largest magnitude over a 1.6 s cruise
+of ``benchmarks/maneuvers.py``, maneuver 42, with no consistent sign against their ringing
+controls).  Tried after every other hypothesis of a mesh; the verification judges."""
+
+READER_TOLERANCES = (Tolerances(), BRIDGING_TOLERANCES, *CRUISE_TOLERANCES, ANGLE_ARC_TOLERANCES,
+                     *(replace(tol, cruise=CRUISE_NOISY_SWITCHING) for tol in (Tolerances(), BRIDGING_TOLERANCES)))
 """The structure hypotheses tried on every mesh, in order: the default reader, then the one that
 bridges Remark 4's oscillations of qd on a velocity-bound arc, then both with cruises, then short
-angle-bound runs read as arcs (a hypothesis that reads the same arcs as an earlier one is not tried
-again)."""
+angle-bound runs read as arcs, then cruises read with the looser :data:`CRUISE_NOISY_SWITCHING` (a
+hypothesis that reads the same arcs as an earlier one is not tried again)."""
 
 SINGULAR_CONTROL_TOLERANCE = 1e-2
 """Relative distance to u_max that the first singular hypothesis counts as saturated.  Where a
@@ -298,7 +305,8 @@ def _reader_label(tol: Tolerances) -> str:
     plain = Tolerances()
     words = (["bridging reader"] if (tol.gap_points, tol.gap_depth, tol.state) != (plain.gap_points, plain.gap_depth,
                                                                                    plain.state) else []) + \
-        (["cruises"] if tol.cruise else []) + \
+        (["cruises" + ("" if tol.cruise == CRUISE_SWITCHING else f" (W below {tol.cruise:g} of its maximum)")]
+         if tol.cruise else []) + \
         (["short angle-bound runs as arcs"] if tol.angle_touch != plain.angle_touch else []) + \
         (["singular arcs"] if tol.singular else []) + \
         ([f"saturated within {tol.control:g}"] if tol.control != Tolerances().control else [])

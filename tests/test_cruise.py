@@ -227,3 +227,19 @@ def test_a_saturated_point_before_the_cruise_goes_to_the_arc_before_only_where_i
         assert kinds == [("control-bound", 1), ("cruise", 0), ("control-bound", 1)]
     else:
         assert kinds is None or ("control-bound", -1) in kinds
+
+
+def test_noisy_switching_functions_on_a_long_cruise_are_read_by_the_looser_hypothesis():
+    """Joint 1's switching function estimate rings at 8 % of its largest magnitude on the cruise
+    (as on a long cruise of the random benchmark): the 2 % cruise reader does not read a cruise
+    there, the looser one of :data:`r3lib.hybrid.CRUISE_NOISY_SWITCHING` does."""
+    from r3lib.hybrid import CRUISE_NOISY_SWITCHING, CRUISE_SWITCHING, READER_TOLERANCES
+    from r3lib.indirect.cruise import cruise_runs
+    from r3lib.indirect.reader import Tolerances
+
+    sol = _synthetic(joint1_bound=slice(0, 0))
+    sol.switching_functions()[5:35, 0] = 0.08 * (-1.0) ** np.arange(30)
+    assert cruise_runs(sol, Tolerances(cruise=CRUISE_SWITCHING)) == []
+    assert cruise_runs(sol, Tolerances(cruise=CRUISE_NOISY_SWITCHING)) == [(5, 34, (2,))]
+    assert [t.cruise for t in READER_TOLERANCES].index(CRUISE_NOISY_SWITCHING) > \
+        max(k for k, t in enumerate(READER_TOLERANCES) if t.cruise == CRUISE_SWITCHING)
