@@ -8,7 +8,9 @@ the minimum-time outcome), by :func:`r3lib.hybrid.solve`.  Prints the count in
 each outcome class (certified, and uncertified by the first reason), seconds per
 maneuver, the largest gap between a certified tf and its finest collocation, and
 whether the certified tf is within a uniform collocation's error estimate (tf on 161 points, and
-its change from 81 points).
+its change from 81 points), and within that of a collocation whose grid holds the certified
+switching times (tf on 321 such points, and its change from 161), warm-started from the certified
+motion.
 
 Where minimum time is not certified, the outcome also holds the regularized problem (epsilon =
 1e-3, :data:`r3lib.hybrid.REGULARIZATION_EPSILON`); the report counts how many of those are
@@ -29,7 +31,7 @@ from pathlib import Path
 
 import numpy as np
 
-from r3lib.collocation import solve_collocation
+from r3lib.collocation import CollocationSolution, solve_collocation
 from r3lib.errors import ConvergenceError
 from r3lib.hybrid import solve
 from r3lib.model import Q_MAX
@@ -132,6 +134,53 @@ def with_uniform_error(row: dict) -> dict:
     return {**row, "uniform_tf": tf, "uniform_error": error}
 
 
+ALIGNED_GRIDS = (161, 321)
+"""Grids of the second collocation check of a certified minimum time: uniform, with the certified
+switching times added as grid points, warm-started from the certified motion."""
+
+
+def aligned_grid(points: int, events: np.ndarray) -> np.ndarray:
+    """``points`` uniform normalized grid points with the normalized ``events`` added, each
+    replacing the uniform points closer to it than a quarter of their spacing."""
+    base = np.linspace(0.0, 1.0, points)
+    far = np.all(np.abs(base[:, None] - events[None, :]) > 0.25 / (points - 1), axis=1)
+    far[[0, -1]] = True
+    return np.union1d(base[far], events[(events > 0) & (events < 1)])
+
+
+def as_guess(problem: Problem, shooting) -> CollocationSolution:
+    """The certified motion as a collocation solution to warm-start from (its dense output; only
+    what the warm start reads: times, states, controls, tf)."""
+    t, keep = np.unique(shooting.t, return_index=True)
+    x = np.column_stack([np.asarray(shooting.x)[keep, :6], np.zeros(len(t))])
+    return CollocationSolution(problem, t, x, np.asarray(shooting.u)[keep], float(shooting.tf), float(shooting.tf),
+                               (t[1:] + t[:-1]) / 2, np.zeros_like(x), np.zeros((len(t) - 1, 7)), {}, None)
+
+
+def aligned_error(problem: Problem) -> dict:
+    """tf of the collocation on :data:`ALIGNED_GRIDS` with the certified switching times as grid
+    points, each warm-started from the certified motion (solved again: ``solve`` is
+    deterministic), and the change between them; or the error where IPOPT failed.  Pre-asymptotic
+    convergence makes the uniform estimate unreliable: it can miss the error of the finer grid by
+    a factor of ten (maneuver 19 of seed 1: tf on 81, 161, 321 aligned points 1.5e-5, 1.7e-5,
+    1.5e-6 s above the certified one)."""
+    shooting = solve(problem, regularize=False).result.shooting
+    events = np.array(shooting.switching_times) / shooting.tf
+    try:
+        tfs = [float(solve_collocation(problem, aligned_grid(n, events), guess=as_guess(problem, shooting)).tf)
+               for n in ALIGNED_GRIDS]
+    except ConvergenceError as err:
+        return {"aligned_failure": str(err)}
+    return {"aligned_tf": tfs[-1], "aligned_error": abs(tfs[-1] - tfs[0])}
+
+
+def with_aligned_error(row: dict) -> dict:
+    """The row of a certified minimum time with the event-aligned check (computed once)."""
+    if row["objective"] != "time" or not row["certified"] or "aligned_tf" in row or "aligned_failure" in row:
+        return row
+    return {**row, **aligned_error(Problem(row["q0"], row["qf"], load=row["load"], umax=row["umax"]))}
+
+
 def _key(row: dict) -> tuple[str, str]:
     return json.dumps([row["q0"], row["qf"], row["load"], row["umax"]]), row["objective"]
 
@@ -168,7 +217,7 @@ def main() -> None:
                 done[(key, objective)] = row
                 print(f"{k:3d} {objective:6s} {row['class']:40s} {row['seconds']:6.1f} s", flush=True)
             rows.append(done[(key, objective)])
-    checked = [with_uniform_error(r) for r in rows]
+    checked = [with_aligned_error(with_uniform_error(r)) for r in rows]
     if checked != rows:  # keep the estimates: rewrite the file with them (atomically)
         done.update({_key(r): r for r in checked})
         tmp = path.with_suffix(".tmp")
@@ -195,6 +244,13 @@ def report(rows: list[dict]) -> None:
             ratio = max(abs(r["uniform_tf"] - r["tf"]) / r["uniform_error"] for r in judged)
             print(f"certified tf within the uniform collocation's error estimate |tf_161 - tf_81| of tf_161: "
                   f"{within} of {len(judged)} (largest gap / estimate {ratio:.2f})")
+        aligned = [r for r in mine if r["certified"] and "aligned_tf" in r]
+        if aligned:
+            within = sum(abs(r["aligned_tf"] - r["tf"]) <= r["aligned_error"] for r in aligned)
+            ratio = max(abs(r["aligned_tf"] - r["tf"]) / r["aligned_error"] for r in aligned)
+            print(f"certified tf within the event-aligned collocation's estimate |tf_321 - tf_161| of tf_321: "
+                  f"{within} of {len(aligned)} (largest gap / estimate {ratio:.2f}; IPOPT failed on "
+                  f"{sum('aligned_failure' in r for r in mine)})")
         regularized_report([r for r in mine if not r["certified"] and "regularized_certified" in r])
 
 
