@@ -340,8 +340,9 @@ def _attempt(problem: Problem, sols: list, tol: Tolerances, nodes: int, options:
     except StructureError as err:
         attempts.append(f"{label}: {err}")
         return None, list(err.times), list(err.times) if INTERIOR in str(err) else []
-    except ValueError as err:  # a defect of this hypothesis must not cost the maneuver its result
-        attempts.append(f"{label}: internal error of the structure reader (please report): {err}")
+    except (ValueError, LookupError) as err:  # a defect of this hypothesis must not cost the maneuver its result
+        attempts.append(f"{label}: internal error of the structure reader (please report): "
+                        f"{type(err).__name__}: {err}")
         return None, [], []
     if structure.arcs in tried:
         return None, [], []

@@ -13,7 +13,8 @@ import pytest
 from r3lib.errors import StructureError
 from r3lib.hybrid import solve
 from r3lib.indirect import conditions as cond
-from r3lib.indirect.cruise import BOUND_MARGIN, connection_samples, cruise_joints, free_slots
+from r3lib.indirect.cruise import (BOUND_MARGIN, CONNECTION_TARGET, RK_STEPS, connect, connection_samples,
+                                   cruise_joints, free_slots)
 from r3lib.indirect.structure import Arc, Structure
 from r3lib.problem import Problem
 
@@ -137,6 +138,23 @@ def test_connection_samples_integrate_the_mesh(certified):
     assert q[-1, 0] == pytest.approx(conn.energy, rel=1e-6)
 
 
+def test_a_finer_rk4_in_the_connection_meets_cvodes_closer(certified):
+    """The connection's NLP integrates with RK4; its mismatch against CVODES falls with the steps
+    of :data:`RK_STEPS` (here from 1.3e-10 with 12 steps to 1.9e-11 with 48, where CVODES' own
+    error of about 2e-11 remains), below :data:`CONNECTION_TARGET`: what ``with_cruise_connections``
+    relies on when it retries."""
+    sh = certified.result.shooting
+    conn = sh.connections[0]
+    law = conn.law
+    x1 = conn.x[0]
+    slots = free_slots(cruise_joints(law)[1])
+    gaps = [connection_samples(certified.problem,
+                               connect(certified.problem, law, x1, conn.x[-1][slots], conn.t[-1], rk_steps=n), 1)[4]
+            for n in (RK_STEPS[0], RK_STEPS[-1])]
+    assert gaps[1] < gaps[0] / 5 and gaps[1] < CONNECTION_TARGET
+    assert sh.verification["cruise_connection_error"] <= max(CONNECTION_TARGET, gaps[1])
+
+
 def test_cruise_figure_shades_the_cruise(certified):
     import matplotlib
 
@@ -243,3 +261,18 @@ def test_noisy_switching_functions_on_a_long_cruise_are_read_by_the_looser_hypot
     assert cruise_runs(sol, Tolerances(cruise=CRUISE_NOISY_SWITCHING)) == [(5, 34, (2,))]
     assert [t.cruise for t in READER_TOLERANCES].index(CRUISE_NOISY_SWITCHING) > \
         max(k for k, t in enumerate(READER_TOLERANCES) if t.cruise == CRUISE_SWITCHING)
+
+
+def test_a_switch_in_the_last_grid_interval_after_a_cruise_is_a_structure_error():
+    """The one grid point between a cruise's end and the final point goes to the cruise (its
+    switching function estimate is as small as there); the switch left in the last grid interval
+    is refused by name (it was an IndexError that cost the maneuver its result)."""
+    from r3lib.indirect.reader import Tolerances, read_structure
+
+    sol = _synthetic(joint1_bound=slice(0, 0))
+    sol.x[5:39, 4], sol.u[5:39] = -1.5, 1.0
+    sol.switching_functions()[5:39, [0, 2]] = 0.0
+    sol.u[39, 0], sol.u[40, 0] = -7.5, 7.5
+    sol.switching_functions()[39, 0] = 0.0
+    with pytest.raises(StructureError, match="last grid interval"):
+        read_structure(sol, Tolerances(cruise=0.02))

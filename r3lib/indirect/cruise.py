@@ -52,8 +52,15 @@ from .grid_runs import Tolerances, constrained_runs, true_runs
 CRUISE_INTERVALS = 32
 """Mesh intervals of the second criterion's controls on a cruise (:func:`connect`)."""
 
-RK_STEPS = 12
-"""RK4 steps per mesh interval in the connection's NLP."""
+RK_STEPS = (12, 24, 48)
+"""RK4 steps per mesh interval in the connection's NLP: the first, and the finer ones tried in turn
+where CVODES, integrating the connection's controls again, misses its mesh states by more than
+:data:`CONNECTION_TARGET`."""
+
+CONNECTION_TARGET = 1e-10
+"""The largest mismatch between a connection's mesh states (and the BVP's states at the cruise's
+ends) and CVODES along its controls that :func:`with_cruise_connections` accepts without trying a
+finer RK4 (a tenth of the verification's ``cruise_connection_error``)."""
 
 CRUISE_CRITERION = ("least int sum u_i^2 dt over the cruise, the other joints' controls linear between the points "
                    "of a uniform mesh, every bound kept with a relative margin")
@@ -174,11 +181,11 @@ class _CruiseOde:
         grid = [1.0] if n_out == 0 else list(np.linspace(0, 1, n_out + 1)[1:])
         return ca.integrator("cruise", "cvodes", self.dae, 0.0, grid, {"abstol": 1e-12, "reltol": 1e-12})
 
-    def steps(self) -> ca.Function:
-        """The NLP's integrator over one mesh interval: RK4 in RK_STEPS steps, an SX expression
+    def steps(self, rk_steps: int) -> ca.Function:
+        """The NLP's integrator over one mesh interval: RK4 in ``rk_steps`` steps, an SX expression
         (exact derivatives for IPOPT); :func:`connection_samples` measures its error against CVODES."""
         return ca.integrator("cruise_rk", "rk", self.dae, 0.0, 1.0,
-                             {"number_of_finite_elements": RK_STEPS, "expand": True})
+                             {"number_of_finite_elements": rk_steps, "expand": True})
 
 
 def _cruise_ode(law) -> _CruiseOde:
@@ -199,15 +206,16 @@ def _cruise_ode(law) -> _CruiseOde:
 
 
 def connect(problem, law, x1: np.ndarray, x2_free: np.ndarray, duration: float,
-            intervals: int = CRUISE_INTERVALS) -> Connection:
+            intervals: int = CRUISE_INTERVALS, rk_steps: int = RK_STEPS[0]) -> Connection:
     """The second criterion's motion on a cruise: from x(t1) = ``x1`` to the free joints' states
     ``x2_free`` (q and qd in :func:`free_slots` order) at t1 + ``duration``, the riding joint on
     its bound, least int sum u_i^2 dt, every bound kept with :data:`BOUND_MARGIN` at the mesh
-    points (direct multiple shooting, IPOPT).  Raises ConvergenceError if IPOPT fails."""
+    points (direct multiple shooting with ``rk_steps`` RK4 steps per interval, IPOPT).  Raises
+    ConvergenceError if IPOPT fails."""
     riding, free = cruise_joints(law)
     slots = free_slots(free)
     ode = _cruise_ode(law)
-    step = ode.steps()
+    step = ode.steps(rk_steps)
     d = ca.DM(problem.arc_parameters())
     h = duration / intervals
     keep = 1 - BOUND_MARGIN

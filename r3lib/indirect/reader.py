@@ -82,6 +82,9 @@ def _ending_inside(arcs: list[Arc], kind: str, joint: int, start: float, t_end: 
     point), it starts in the middle of the last grid interval instead."""
     if start >= t_end:
         start = 0.5 * (t[-2] + t[-1])
+        if not arcs:  # nothing before it on this segment (its other points went to a cruise)
+            raise StructureError(f"u{joint} switches in the last grid interval of a segment next to a cruise: "
+                                 "not resolved by the grid", (t[-2], t[-1]))
         last = arcs.pop()
         if last.start >= start:
             raise StructureError(f"u{joint} switches twice in the last grid interval: a cluster of switches",

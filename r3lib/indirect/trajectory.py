@@ -8,7 +8,7 @@ import numpy as np
 from ..problem import Problem
 from . import conditions as cond
 from .bvp import Layout
-from .cruise import connect, connection_samples, cruise_slots
+from .cruise import CONNECTION_TARGET, RK_STEPS, connect, connection_samples, cruise_slots
 from .integrators import NXL, CvodesOptions, segment_integrator
 
 
@@ -89,10 +89,14 @@ def with_cruise_connections(problem: Problem, layout: Layout, traj: Trajectory,
         slots = cruise_slots(law)
         t1, t2 = traj.t[rows[0]], traj.t[rows[-1]]
         x2 = traj.y[after[0], slots]
-        conn = connect(problem, law, traj.y[rows[0], : cond.NX], x2, t2 - t1)  # x(t1) as the BVP has it
-        tc, xc, uc, qc, gap = connection_samples(problem, conn, per_interval)
-        x1 = traj.y[rows[0], : cond.NX]
-        mismatch = max(mismatch, gap, float(np.max(np.abs(xc[-1, slots] - x2))), float(np.max(np.abs(xc[0] - x1))))
+        x1 = traj.y[rows[0], : cond.NX]  # x(t1) as the BVP has it
+        for rk_steps in RK_STEPS:  # a finer RK4 in the NLP where CVODES misses its mesh states
+            conn = connect(problem, law, x1, x2, t2 - t1, rk_steps=rk_steps)
+            tc, xc, uc, qc, gap = connection_samples(problem, conn, per_interval)
+            miss = max(gap, float(np.max(np.abs(xc[-1, slots] - x2))), float(np.max(np.abs(xc[0] - x1))))
+            if miss <= CONNECTION_TARGET:
+                break
+        mismatch = max(mismatch, miss)
         t_new = t1 + tc
         lam = np.column_stack([np.interp(t_new, traj.t[rows], traj.y[rows, cond.NX + k]) for k in range(cond.NX)])
         y_new = np.column_stack([xc, lam, traj.y[rows[0], NXL:] + qc])
