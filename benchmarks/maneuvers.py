@@ -10,7 +10,8 @@ maneuver, the largest gap between a certified tf and its finest collocation, and
 whether the certified tf is within a uniform collocation's error estimate (tf on 161 points, and
 its change from 81 points), and within that of a collocation whose grid holds the certified
 switching times (tf on 321 such points, and its change from 161), warm-started from the certified
-motion.
+motion (on cruises, where IPOPT does not converge there, with the controls made unique by
+tf + 1e-6 int sum u^2).
 
 Where minimum time is not certified, the outcome also holds the regularized problem (epsilon =
 1e-3, :data:`r3lib.hybrid.REGULARIZATION_EPSILON`); the report counts how many of those are
@@ -34,6 +35,7 @@ import numpy as np
 from r3lib.collocation import CollocationSolution, solve_collocation
 from r3lib.errors import ConvergenceError
 from r3lib.hybrid import solve
+from r3lib.indirect.regularization import regularized
 from r3lib.model import Q_MAX
 from r3lib.problem import Problem
 
@@ -139,6 +141,13 @@ ALIGNED_GRIDS = (161, 321)
 switching times added as grid points, warm-started from the certified motion."""
 
 
+ALIGNED_EPSILON = 1e-6
+"""Where IPOPT does not converge on the aligned grids (on cruises the free joints' controls are not
+unique, and IPOPT wanders among them to its iteration limit), the check solves tf + epsilon int
+sum u^2 instead.  Its tf lies above t_min by at most epsilon times the energy of the certified
+motion (its objective is at most the certified motion's), which the check allows on that side."""
+
+
 def aligned_grid(points: int, events: np.ndarray) -> np.ndarray:
     """``points`` uniform normalized grid points with the normalized ``events`` added, each
     replacing the uniform points closer to it than a quarter of their spacing."""
@@ -169,9 +178,17 @@ def aligned_error(problem: Problem) -> dict:
     try:
         tfs = [float(solve_collocation(problem, aligned_grid(n, events), guess=as_guess(problem, shooting)).tf)
                for n in ALIGNED_GRIDS]
+        return {"aligned_tf": tfs[-1], "aligned_error": abs(tfs[-1] - tfs[0])}
     except ConvergenceError as err:
-        return {"aligned_failure": str(err)}
-    return {"aligned_tf": tfs[-1], "aligned_error": abs(tfs[-1] - tfs[0])}
+        failure = str(err)
+    try:  # the same with a second criterion that makes the controls unique (cruises)
+        reg = regularized(problem, ALIGNED_EPSILON)
+        tfs = [float(solve_collocation(reg, aligned_grid(n, events), guess=as_guess(reg, shooting)).tf)
+               for n in ALIGNED_GRIDS]
+    except ConvergenceError as err:
+        return {"aligned_failure": f"{failure}; regularized: {err}"}
+    return {"aligned_tf": tfs[-1], "aligned_error": abs(tfs[-1] - tfs[0]), "aligned_failure_plain": failure,
+            "aligned_bias": ALIGNED_EPSILON * shooting.integrals["energy"]}
 
 
 def with_aligned_error(row: dict) -> dict:
@@ -246,12 +263,20 @@ def report(rows: list[dict]) -> None:
                   f"{within} of {len(judged)} (largest gap / estimate {ratio:.2f})")
         aligned = [r for r in mine if r["certified"] and "aligned_tf" in r]
         if aligned:
-            within = sum(abs(r["aligned_tf"] - r["tf"]) <= r["aligned_error"] for r in aligned)
-            ratio = max(abs(r["aligned_tf"] - r["tf"]) / r["aligned_error"] for r in aligned)
+            ratios = [aligned_ratio(r) for r in aligned]
             print(f"certified tf within the event-aligned collocation's estimate |tf_321 - tf_161| of tf_321: "
-                  f"{within} of {len(aligned)} (largest gap / estimate {ratio:.2f}; IPOPT failed on "
+                  f"{sum(v <= 1 for v in ratios)} of {len(aligned)} (largest gap / estimate {max(ratios):.2f}; "
+                  f"{sum('aligned_bias' in r for r in aligned)} of them regularized, IPOPT failed on "
                   f"{sum('aligned_failure' in r for r in mine)})")
         regularized_report([r for r in mine if not r["certified"] and "regularized_certified" in r])
+
+
+def aligned_ratio(row: dict) -> float:
+    """The gap of the certified tf to the aligned collocation's over its estimate (the
+    regularized check's bias allowed above the certified tf)."""
+    gap = row["aligned_tf"] - row["tf"]
+    return abs(gap) / row["aligned_error"] if gap <= 0 else max(gap - row.get("aligned_bias", 0.0), 0.0) / \
+        row["aligned_error"]
 
 
 def regularized_report(rows: list[dict]) -> None:
