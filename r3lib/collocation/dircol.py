@@ -97,13 +97,19 @@ class CollocationSolution:
         """
         return np.einsum("ij,ij->i", self.costate, self.xdot)
 
-    def switching_functions(self) -> np.ndarray:
-        """W_j = lambda2^T M^-1 D e_j at the grid points, (N, 3) (eq. 24 with D, see notes)."""
+    @cached_property
+    def _switching(self) -> np.ndarray:
         rob = self.problem.robot
         dm = drive_matrix()
-        return np.array(
+        w = np.array(
             [dm @ np.linalg.solve(rob.mass_matrix(x[:NQ]), lam[NQ : 2 * NQ]) for x, lam in zip(self.x, self.costate)]
         )
+        w.flags.writeable = False  # computed once: the structure reader asks for it many times
+        return w
+
+    def switching_functions(self) -> np.ndarray:
+        """W_j = lambda2^T M^-1 D e_j at the grid points, (N, 3) (eq. 24 with D, see notes); read-only."""
+        return self._switching
 
     def integrals(self) -> dict[str, float]:
         """Energy (eq. 7) and power (eq. 8) integrals along the collocation solution (Simpson on the cubic)."""

@@ -39,6 +39,7 @@ by CVODES, so the spliced motion satisfies the state equations to the integrator
 """
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import casadi as ca
@@ -145,7 +146,7 @@ def cruise_runs(sol, tol: Tolerances) -> list[tuple[int, int, tuple[int, ...]]]:
         if not entries or not exits:
             continue
         a, b = min(entries), max(exits)
-        riding = [c for c in range(3) if b >= a and on[a : b + 1, c].all()]  # one on its bound in part of it is free
+        riding = [c for c in range(3) if on[a : b + 1, c].all()]  # one on its bound in part of it is free
         if b - a + 1 >= CRUISE_POINTS and riding and len(riding) < 3 and any((a, c) in starts for c in riding) \
                 and any((b, c) in ends for c in riding):
             out.append((a, b, tuple(c + 1 for c in riding)))
@@ -188,8 +189,10 @@ class _CruiseOde:
                              {"number_of_finite_elements": rk_steps, "expand": True})
 
 
-def _cruise_ode(law) -> _CruiseOde:
-    """x' = (qd, a + B u) with u_C from qdd_C = 0 and u_F = (1 - s) u_F0 + s u_F1, and the integrals."""
+@functools.lru_cache(maxsize=None)
+def _cruise_ode(law: tuple) -> _CruiseOde:
+    """x' = (qd, a + B u) with u_C from qdd_C = 0 and u_F = (1 - s) u_F0 + s u_F1, and the integrals;
+    built once per law (the load is the parameter d[0])."""
     riding, free = cruise_joints(law)
     n = len(free)
     x, s = ca.SX.sym("x", NX), ca.SX.sym("s")
@@ -214,7 +217,7 @@ def connect(problem, law, x1: np.ndarray, x2_free: np.ndarray, duration: float,
     ConvergenceError if IPOPT fails."""
     riding, free = cruise_joints(law)
     slots = free_slots(free)
-    ode = _cruise_ode(law)
+    ode = _cruise_ode(tuple(law))
     step = ode.steps(rk_steps)
     d = ca.DM(problem.arc_parameters())
     h = duration / intervals

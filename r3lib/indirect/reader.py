@@ -20,6 +20,8 @@ which start Newton closer to the solution.
 """
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 
 from ..errors import StructureError
@@ -219,9 +221,10 @@ def _joint_arcs(sol, joint: int, tol: Tolerances,
     for a, b, side, kind in (r for r in runs if r[0] < r[1]):
         start = t[a]
         if a > lo and _between_bound_and_cruise(sol, j, lo, a - 1, tol, arcs[-1].kind if arcs else "", kind):
-            start = t[lo] if kind == "velocity-bound" else start  # it goes onto its bound as the cruise ends
-            arcs[-1] = arcs[-1] if kind == "velocity-bound" else Arc(arcs[-1].kind, joint, arcs[-1].start, t[a],
-                                                                     arcs[-1].side)  # it leaves it as one starts
+            if kind == "velocity-bound":  # it goes onto its bound as the cruise ends
+                start = t[lo]
+            else:  # it leaves its bound as the cruise starts
+                arcs[-1] = replace(arcs[-1], end=t[a])
         elif a > lo:  # a cruise adjoins the velocity-bound arc of a free joint that it starts or ends
             after_cruise = bool(arcs) and arcs[-1].kind == "cruise"
             arcs += _segments_next_to_cruises(sol, j, lo, a - 1, tol, at, after_cruise, kind == "cruise")

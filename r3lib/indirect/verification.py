@@ -167,12 +167,13 @@ def verify(problem: Problem, layout: Layout, z: np.ndarray, traj: Trajectory,
     h_ref = -1.0 if problem.free_tf else float(np.mean(traj.H))
     constrained = (kinds == "velocity") | (kinds == "angle")
     nus = z[layout.nus]
+    jumps = np.r_[nus, cruise_jumps(layout, z)]  # every entry's nu, the cruise exits' too
     out = {
         "terminal_error": float(np.max(np.abs(x_end - problem.xf[: cond.NX]))),
         "hamiltonian_max_deviation": float(np.max(np.abs(traj.H - h_ref))),
         "switching_sign_violation": _sign_violation(traj, kinds, sides),
         "eta_min": float(np.min(traj.eta[constrained])) if constrained.any() else 0.0,
-        "nu_min": float(np.min(np.r_[nus, cruise_jumps(layout, z)])) if len(nus) or layout.cruises else 0.0,
+        "nu_min": float(np.min(jumps)) if len(jumps) else 0.0,
         "bound_violation": bound_excess(problem, traj)[0],
         "angle_excess": angle_excess(problem, traj),
         "nu_minus_eta_entry": _nu_eta_gap(layout, nus, traj),
