@@ -24,6 +24,7 @@ from .indirect import CrossCheck, NewtonOptions, ShootingSolution, Structure, To
 from .indirect import solve_switching_times
 from .indirect.reader import BRIDGING_TOLERANCES
 from .indirect.regularization import bracket, regularized
+from .indirect.structure_update import arc_kinds, verified
 from .problem import Problem
 
 
@@ -81,6 +82,8 @@ def hybrid(problem: Problem, grids=PAPER_GRIDS, nodes: int = 15, tolerances: Tol
            options: NewtonOptions = NewtonOptions(), collocation: list[CollocationSolution] | None = None,
            estimated: Structure | None = None) -> HybridResult:
     """Collocation on ``grids``, structure from the last one, multiple shooting, cross-check.
+    Where the BVP converges to a solution that fails the verification, the structure is read again
+    from that solution and solved again (:func:`~r3lib.indirect.structure_update.verified`).
 
     ``nodes`` is the number of shooting nodes (raised to NS + 2 if the structure
     has more switching points).
@@ -97,16 +100,19 @@ def hybrid(problem: Problem, grids=PAPER_GRIDS, nodes: int = 15, tolerances: Tol
         raise ValueError("hybrid needs at least one collocation solution")
     estimated = read_structure(sols[-1], tolerances) if estimated is None else estimated
     nodes = max(nodes, estimated.ns + 2)  # at least one node per switching point
-    result = shoot(problem, estimated, sols[-1], nodes=nodes, options=options)
+    result = verified(problem, shoot(problem, estimated, sols[-1], nodes=nodes, options=options, check=False),
+                      nodes, options, tolerances)
     out = HybridResult(problem, list(sols), estimated, result, None)
-    if problem.objective == "time" and estimated.has_singular_arcs:
+    # the arcs shot last: the estimate's, or those read again from a rejected solution (verified)
+    shot = estimated if arc_kinds(result.structure) == arc_kinds(estimated) else result.structure
+    if problem.objective == "time" and shot.has_singular_arcs:
         out.cross_check_note = "no adjoint-free cross-check: singular controls follow from the adjoints"
-    elif problem.objective == "time" and estimated.has_cruise_arcs:
+    elif problem.objective == "time" and shot.has_cruise_arcs:
         out.cross_check_note = ("no adjoint-free cross-check: on a cruise the free joints' motion follows from the "
                                 "second criterion, not from the state equations and the switching times")
     elif problem.objective == "time":
         try:
-            out.cross_check = solve_switching_times(problem, estimated, options)
+            out.cross_check = solve_switching_times(problem, shot, options)
         except (StructureError, ConvergenceError) as err:  # the cross-check does not apply; shooting stands
             out.cross_check_note = f"no adjoint-free cross-check: {err}"
         if out.cross_check is not None and out.cross_check_gap() > CROSS_CHECK_TOL:
@@ -349,7 +355,7 @@ def _attempt(problem: Problem, sols: list, tol: Tolerances, nodes: int, options:
     tried.append(structure.arcs)
     try:
         return hybrid(problem, nodes=max(nodes, SINGULAR_NODES) if structure.has_singular_arcs else nodes,
-                      options=options, collocation=sols, estimated=structure), [], []
+                      tolerances=tol, options=options, collocation=sols, estimated=structure), [], []
     except (StructureError, ConvergenceError) as err:
         attempts.append(f"{label}: {type(err).__name__}: {err}")
         return None, structure.switching_times, []

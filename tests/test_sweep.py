@@ -146,7 +146,7 @@ def test_random_maneuvers_are_seeded_and_admissible():
 
 
 def test_a_maneuver_that_raises_is_a_failed_row(monkeypatch):
-    def broken(problem):
+    def broken(problem, **options):
         raise RuntimeError("solver exploded\nsecond line")
 
     monkeypatch.setattr(row_module, "solve", broken)

@@ -164,11 +164,11 @@ def initial_guess(problem: Problem, layout: Layout, sol) -> np.ndarray:
         else:
             z[layout.nus][n] = eta[k, j] if events[i].kind == "entry" else touch_nu(sol, events[i].kind, j, k)
     for i in layout.cruises:
-        _cruise_guess(problem, layout, sol, (lam, eta), z, i, times)
+        cruise_guess(problem, layout, sol, (lam, eta), z, i, times)
     return z
 
 
-def _cruise_guess(problem: Problem, layout: Layout, sol, adjoints: tuple, z: np.ndarray, i: int,
+def cruise_guess(problem: Problem, layout: Layout, sol, adjoints: tuple, z: np.ndarray, i: int,
                   times: np.ndarray) -> None:
     """x_F(t2+) of the cruise that event i ends from the collocation (the estimated eta where a
     free joint goes on its velocity bound there, :func:`~r3lib.indirect.bvp.cruise_entries`), and the

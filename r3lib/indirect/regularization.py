@@ -39,19 +39,11 @@ import numpy as np
 
 from ..errors import ConvergenceError, StructureError
 from ..problem import Problem
-from .bvp import make_layout
 from .newton import NewtonOptions
 from .reader import Tolerances, read_structure
 from .solution import ShootingSolution, shoot
 from .structure import Arc, Structure
-from .verification import failed_checks
-
-STATE_ARCS = ("velocity-bound", "angle-bound")
-"""Arcs on which a joint's control is the boundary control, not the clipped stationary one."""
-
-STRUCTURE_UPDATES = 4
-"""Times the structure is read again from a rejected solution, per continuation step."""
-
+from .structure_update import guess_from_solution, trajectory_sample, verified
 
 def regularized(problem: Problem, epsilon: float) -> Problem:
     """The regularized minimum-time problem J1 + epsilon J2 of a minimum-time ``problem``."""
@@ -67,75 +59,6 @@ def bracket(sol: ShootingSolution) -> tuple[float, float]:
         raise ValueError("a bracket of t_min needs a solution of the regularized problem")
     e_max = 3 * problem.umax**2 * sol.tf
     return sol.tf - problem.epsilon * (e_max - float(sol.integrals["energy"])), sol.tf
-
-
-@dataclass(frozen=True)
-class TrajectorySample:
-    """A shooting trajectory in the shape the structure reader reads (t, x, u, tf, problem)."""
-
-    problem: Problem
-    t: np.ndarray
-    x: np.ndarray
-    u: np.ndarray
-    tf: float
-
-
-def trajectory_sample(sol: ShootingSolution, epsilon: float | None = None) -> TrajectorySample:
-    """The dense trajectory of ``sol`` with, off the joint's own state constraints, the clipped
-    stationary control -W_i / max(2 epsilon, |W_i| / u_max) of the regularized H, W_i = dH/du_i at
-    u_i = 0 with the multipliers eta held (what the control would be without the structure's
-    arcs), and one value per time (the later one at a junction).  With ``epsilon`` the clipped
-    control is that of another weight, the adjoints held: a prediction for a nearby epsilon.
-
-    Where that control goes from one bound to the other between two samples (a transition
-    shorter than the sampling), a sample is added at the zero of W_i, linearly interpolated, so
-    that the reader sees the short free arc between the two saturated ones."""
-    problem, traj, structure = sol.problem, sol.trajectory, sol.structure
-    t, keep = np.unique(traj.t[::-1], return_index=True)
-    keep = len(traj.t) - 1 - keep  # the last occurrence of each time
-    y, u_arc = traj.y[keep, :6], traj.u[keep]
-    # dH/du at u = 0 with the multipliers eta held: W~ = dH/du at u, minus the 2 epsilon u of H's quadratic term
-    w = traj.W_tilde[keep] - 2 * problem.epsilon * u_arc
-    free = _off_state_arcs(structure, t)
-    eps = problem.epsilon if epsilon is None else float(epsilon)
-    stationary = _clipped(w, eps, problem.umax)
-    flips = (np.abs(stationary[:-1]) >= problem.umax) & (stationary[:-1] * stationary[1:] < 0) & free[:-1] & free[1:]
-    extra = [t[k] + (t[k + 1] - t[k]) * w[k, j] / (w[k, j] - w[k + 1, j]) for k, j in zip(*np.nonzero(flips))]
-    if extra:
-        t_new = np.unique(np.concatenate([t, extra]))
-        y, w, u_arc = (np.column_stack([np.interp(t_new, t, a[:, i]) for i in range(a.shape[1])])
-                       for a in (y, w, u_arc))
-        free = _off_state_arcs(structure, t_new)
-        t, stationary = t_new, _clipped(w, eps, problem.umax)
-    return TrajectorySample(problem, t, y, np.where(free, stationary, u_arc), float(sol.tf))
-
-
-def _off_state_arcs(structure: Structure, t: np.ndarray) -> np.ndarray:
-    """(len(t), 3): whether joint j is off its state constraints at each time."""
-    return np.array([[structure.arc_at(j + 1, tk).kind not in STATE_ARCS for j in range(3)] for tk in t])
-
-
-def _clipped(w: np.ndarray, epsilon: float, umax: float) -> np.ndarray:
-    """-W / max(2 epsilon, |W| / u_max) (eqs. 22, 26 with c_i = epsilon)."""
-    return -w / np.maximum(2 * epsilon, np.abs(w) / umax)
-
-
-def guess_from_solution(problem: Problem, structure: Structure, sol: ShootingSolution, nodes: int) -> np.ndarray:
-    """z for ``structure`` from a shooting solution of a nearby problem: node values from its
-    dense trajectory (states and BDD adjoints), lengths from the structure, nu = eta(t_e)."""
-    layout = make_layout(problem, structure, nodes)
-    traj = sol.trajectory
-    lengths = np.diff([0.0] + structure.switching_times + [structure.tf])
-    times = layout.node_times(lengths)
-    z = np.zeros(layout.size)
-    z[:6] = traj.y[0, 6:12]
-    for s in range(1, layout.n_segments):
-        z[layout.node(s)] = [np.interp(times[s], traj.t, traj.y[:, i]) for i in range(12)]
-    z[layout.lengths] = lengths
-    events = structure.events
-    for n, i in enumerate(layout.entries):
-        z[layout.nus][n] = np.interp(events[i].time, traj.t, traj.eta[:, events[i].joint - 1])
-    return z
 
 
 def predicted_structure(a: ShootingSolution, b: ShootingSolution, epsilon: float) -> Structure | None:
@@ -200,27 +123,10 @@ def continue_to(problem: Problem, sol: ShootingSolution, previous: ShootingSolut
         nodes = max(sol.nodes, structure.ns + 2)
         trial = shoot(problem, structure, guess_from_solution(problem, structure, sol, nodes), nodes=nodes,
                       options=options, check=False)
-    return _verified(problem, trial, sol.nodes, options)
-
-
-def _verified(problem: Problem, trial: ShootingSolution, nodes: int, options: NewtonOptions) -> ShootingSolution:
-    """``trial`` if it verifies; else the solution with the structure read again from the trial,
-    up to :data:`STRUCTURE_UPDATES` times."""
-    for _ in range(STRUCTURE_UPDATES):
-        if trial.certified:
-            return trial
-        try:
-            structure = read_structure(trajectory_sample(trial), Tolerances())
-        except StructureError as err:
-            raise StructureError(f"epsilon = {problem.epsilon:g}: the structure cannot be read again from the "
-                                 f"rejected solution: {err}") from err
-        n = max(nodes, structure.ns + 2)
-        trial = shoot(problem, structure, guess_from_solution(problem, structure, trial, n), nodes=n,
-                      options=options, check=False)
-    if trial.certified:
-        return trial
-    raise StructureError(f"epsilon = {problem.epsilon:g}: no verified structure after {STRUCTURE_UPDATES} updates "
-                         f"(last: {'; '.join(failed_checks(problem, trial.verification, trial.trajectory))})")
+    try:
+        return verified(problem, trial, sol.nodes, options)
+    except StructureError as err:
+        raise StructureError(f"epsilon = {problem.epsilon:g}: {err}") from err
 
 
 @dataclass(frozen=True)

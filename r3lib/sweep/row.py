@@ -111,8 +111,11 @@ def outcome_columns(outcome: Outcome) -> dict:
 
 
 def solve_outcome(maneuver: Maneuver, objective: str) -> tuple[Outcome, float | None]:
-    """The hybrid outcome of a maneuver, and t_min for minimum energy (None for minimum time)."""
-    outcome = solve(maneuver.problem("time"))
+    """The hybrid outcome of a maneuver, and t_min for minimum energy (None for minimum time).  The
+    regularized problem that brackets an uncertified t_min is not solved: no column holds it, and
+    it costs as much again as the failed minimum-time attempts (on five uncertified maneuvers of
+    ``benchmarks/maneuvers.py``, 22 s without it and 45 s with it)."""
+    outcome = solve(maneuver.problem("time"), regularize=False)
     if objective == "time":
         return outcome, None
     t_min = outcome.tf

@@ -1,0 +1,159 @@
+"""Structure updates from a rejected shooting solution (issue 12).
+
+The BVP of a wrong switching structure may still converge.  Its solution then violates a
+necessary condition that the verification checks (:mod:`r3lib.indirect.verification`): the sign
+of a switching function on a bang arc (eq. 24), eta >= 0, or a bound between the nodes.  The
+adjoints of that solution are far more accurate than the collocation's estimates, so the
+structure is read again from its dense trajectory (:func:`trajectory_sample`), with the control
+the minimum principle gives for those adjoints wherever a joint is off its state constraints,
+singular arcs and cruises: u_i = -u_max sign W_i for minimum time (eq. 22), the clipped stationary
+control for the regularized problem.  The BVP is solved again from that trajectory
+(:func:`guess_from_solution`), up to :data:`STRUCTURE_UPDATES` times (:func:`verified`).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import ConvergenceError, StructureError
+from ..problem import Problem
+from .bvp import make_layout
+from .guess import cruise_guess
+from .newton import NewtonOptions
+from .reader import Tolerances, read_structure
+from .solution import ShootingSolution, shoot
+from .structure import Structure
+from .verification import failed_checks
+
+KEPT_ARCS = ("velocity-bound", "angle-bound", "singular", "cruise")
+"""Arcs on which a joint's control is not given by the sign (or the clipped value) of its own
+switching function: the boundary controls of the state constraints, the singular control, and
+the second criterion's free motion on a cruise.  The sample keeps the trajectory's control there."""
+
+STRUCTURE_UPDATES = 4
+"""Times the structure is read again from a rejected solution (:func:`verified`)."""
+
+
+@dataclass(frozen=True)
+class TrajectorySample:
+    """A shooting trajectory in the shape the structure reader reads (t, x, u, tf, problem, and the
+    switching functions W at u = 0 that its cruise test uses)."""
+
+    problem: Problem
+    t: np.ndarray
+    x: np.ndarray
+    u: np.ndarray
+    tf: float
+    w: np.ndarray
+
+    def switching_functions(self) -> np.ndarray:
+        return self.w
+
+
+def trajectory_sample(sol: ShootingSolution, epsilon: float | None = None) -> TrajectorySample:
+    """The dense trajectory of ``sol`` with, off the arcs of :data:`KEPT_ARCS`, the control that
+    minimizes H for its adjoints: -W_i / max(2 epsilon, |W_i| / u_max), W_i = dH/du_i at u_i = 0 with
+    the multipliers eta held (what the control would be without the structure's arcs), which is
+    -u_max sign W_i for minimum time (epsilon 0); one value per time (the later one at a
+    junction).  With ``epsilon`` the clipped control is that of another weight of the regularized
+    problem, the adjoints held: a prediction for a nearby epsilon.
+
+    Where that control goes from one bound to the other between two samples (a transition
+    shorter than the sampling), a sample is added at the zero of W_i, linearly interpolated, so
+    that the reader sees the switch (or the short free arc) between the two saturated ones."""
+    problem, traj, structure = sol.problem, sol.trajectory, sol.structure
+    t, keep = np.unique(traj.t[::-1], return_index=True)
+    keep = len(traj.t) - 1 - keep  # the last occurrence of each time
+    y, u_arc = traj.y[keep, :6], traj.u[keep]
+    weight = problem.epsilon or 0.0
+    # dH/du at u = 0 with the multipliers eta held: W~ = dH/du at u, minus the 2 epsilon u of H's quadratic term
+    w = traj.W_tilde[keep] - 2 * weight * u_arc
+    free = _off_kept_arcs(structure, t)
+    eps = weight if epsilon is None else float(epsilon)
+    stationary = _clipped(w, eps, problem.umax)
+    flips = (np.abs(stationary[:-1]) >= problem.umax) & (stationary[:-1] * stationary[1:] < 0) & free[:-1] & free[1:]
+    extra = [t[k] + (t[k + 1] - t[k]) * w[k, j] / (w[k, j] - w[k + 1, j]) for k, j in zip(*np.nonzero(flips))]
+    if extra:
+        t_new = np.unique(np.concatenate([t, extra]))
+        y, w, u_arc = (np.column_stack([np.interp(t_new, t, a[:, i]) for i in range(a.shape[1])])
+                       for a in (y, w, u_arc))
+        free = _off_kept_arcs(structure, t_new)
+        t, stationary = t_new, _clipped(w, eps, problem.umax)
+    return TrajectorySample(problem, t, y, np.where(free, stationary, u_arc), float(sol.tf), w)
+
+
+def _off_kept_arcs(structure: Structure, t: np.ndarray) -> np.ndarray:
+    """(len(t), 3): whether joint j is off the arcs of :data:`KEPT_ARCS` at each time."""
+    return np.array([[structure.arc_at(j + 1, tk).kind not in KEPT_ARCS for j in range(3)] for tk in t])
+
+
+def _clipped(w: np.ndarray, epsilon: float, umax: float) -> np.ndarray:
+    """-W / max(2 epsilon, |W| / u_max) (eqs. 22, 26 with c_i = epsilon); -u_max sign W for epsilon 0."""
+    if epsilon == 0:
+        return -umax * np.sign(w)
+    return -w / np.maximum(2 * epsilon, np.abs(w) / umax)
+
+
+def guess_from_solution(problem: Problem, structure: Structure, sol: ShootingSolution, nodes: int) -> np.ndarray:
+    """z for ``structure`` from a shooting solution of the same or a nearby problem: node values from
+    its dense trajectory (states and BDD adjoints), lengths from the structure, nu = eta(t_e), and on
+    a cruise the free joints' states at its exit and the nodes inside it as from a collocation
+    (:func:`~r3lib.indirect.guess.cruise_guess`)."""
+    layout = make_layout(problem, structure, nodes)
+    traj = sol.trajectory
+    lengths = np.diff([0.0] + structure.switching_times + [structure.tf])
+    times = layout.node_times(lengths)
+    z = np.zeros(layout.size)
+    z[:6] = traj.y[0, 6:12]
+    for s in range(1, layout.n_segments):
+        z[layout.node(s)] = [np.interp(times[s], traj.t, traj.y[:, i]) for i in range(12)]
+    z[layout.lengths] = lengths
+    events = structure.events
+    for n, i in enumerate(layout.entries):
+        z[layout.nus][n] = np.interp(events[i].time, traj.t, traj.eta[:, events[i].joint - 1])
+    for i in layout.cruises:
+        cruise_guess(problem, layout, sol, (traj.y[:, 6:12], traj.eta), z, i, times)
+    return z
+
+
+def verified(problem: Problem, trial: ShootingSolution, nodes: int, options: NewtonOptions = NewtonOptions(),
+             tolerances: Tolerances | None = None) -> ShootingSolution:
+    """``trial`` if it verifies; else the solution with the structure read again (with
+    ``tolerances``) from the trial, up to :data:`STRUCTURE_UPDATES` times, until it reads the arcs
+    it was read from or Newton fails.  Raises StructureError naming the first trial's failed checks
+    and what each update gave."""
+    tol = tolerances or Tolerances()
+    failed = [_failures(problem, trial)]
+    for _ in range(STRUCTURE_UPDATES):
+        if trial.certified:
+            return trial
+        try:
+            structure = read_structure(trajectory_sample(trial), tol)
+        except StructureError as err:
+            failed.append(f"the structure cannot be read again from it: {err}")
+            break
+        if arc_kinds(structure) == arc_kinds(trial.structure):
+            break  # the same arcs again: the BVP would return the same solution
+        n = max(nodes, structure.ns + 2)
+        try:
+            trial = shoot(problem, structure, guess_from_solution(problem, structure, trial, n), nodes=n,
+                          options=options, check=False)
+        except ConvergenceError as err:
+            failed.append(f"updated structure {len(failed)}: {err}")
+            break
+        failed.append(f"updated structure {len(failed)}: {_failures(problem, trial)}")
+    if trial.certified:
+        return trial
+    raise StructureError("the BVP converged, but the solution violates the necessary conditions (wrong switching "
+                         "structure?): " + "; ".join(failed))
+
+
+def _failures(problem: Problem, sol: ShootingSolution) -> str:
+    """The failed checks of a rejected solution, in words."""
+    return "; ".join(failed_checks(problem, sol.verification, sol.trajectory)) or "verified"
+
+
+def arc_kinds(structure: Structure) -> list[tuple]:
+    """The structure's arcs without their times: (joint, kind, side) of each."""
+    return [(a.joint, a.kind, a.side) for a in structure.arcs]
