@@ -24,7 +24,7 @@ from .indirect import CrossCheck, NewtonOptions, ShootingSolution, Structure, To
 from .indirect import solve_switching_times
 from .indirect.reader import BRIDGING_TOLERANCES
 from .indirect.regularization import bracket, regularized
-from .indirect.structure_update import arc_kinds, verified
+from .indirect.structure_update import arc_kinds, shoot_and_update
 from .problem import Problem
 
 
@@ -100,8 +100,7 @@ def hybrid(problem: Problem, grids=PAPER_GRIDS, nodes: int = 15, tolerances: Tol
         raise ValueError("hybrid needs at least one collocation solution")
     estimated = read_structure(sols[-1], tolerances) if estimated is None else estimated
     nodes = max(nodes, estimated.ns + 2)  # at least one node per switching point
-    result = verified(problem, shoot(problem, estimated, sols[-1], nodes=nodes, options=options, check=False),
-                      nodes, options, tolerances)
+    result = shoot_and_update(problem, estimated, sols[-1], nodes, options, tolerances)
     out = HybridResult(problem, list(sols), estimated, result, None)
     # the arcs shot last: the estimate's, or those read again from a rejected solution (verified)
     shot = estimated if arc_kinds(result.structure) == arc_kinds(estimated) else result.structure

@@ -4,10 +4,12 @@ import dataclasses
 import numpy as np
 import pytest
 
-from r3lib.errors import StructureError
+from r3lib.errors import ConvergenceError, StructureError
 from r3lib.hybrid import hybrid, solve
 from r3lib.indirect import Tolerances, read_structure, shoot
-from r3lib.indirect.structure_update import KEPT_ARCS, arc_kinds, trajectory_sample, verified
+from r3lib.indirect.solution import last_iterate
+from r3lib.indirect.structure_update import (KEPT_ARCS, LAST_ITERATE_RESIDUAL, arc_kinds, shoot_and_update,
+                                             trajectory_sample, verified)
 from r3lib.problem import Problem
 
 # benchmarks/maneuvers.py --seed 1, maneuver 54: every structure read off the collocation converges
@@ -44,10 +46,7 @@ def test_a_wrong_structure_is_updated_to_the_certified_one(paper_result):
     motion that is faster than the minimum time because it violates qd3's bound; read again from
     that solution, the structure is the certified one, with the paper's tf (Table 1)."""
     sh = paper_result.shooting
-    arc = next(a for a in sh.structure.joint_arcs(3) if a.kind == "velocity-bound")
-    before = next(a for a in sh.structure.joint_arcs(3) if a.end == arc.start)
-    arcs = [dataclasses.replace(before, end=arc.end) if a is before else a for a in sh.structure.arcs if a is not arc]
-    wrong = dataclasses.replace(sh.structure, arcs=tuple(arcs))
+    wrong = _without_velocity_arc(sh.structure, 3)
     trial = shoot(sh.problem, wrong, paper_result.collocation[-1], nodes=sh.nodes, check=False)
     assert not trial.certified and trial.tf < sh.tf - 1e-4
     assert trial.verification["bound_violation"] > 1e-3
@@ -73,3 +72,44 @@ def test_a_maneuver_certified_only_after_a_structure_update():
     assert outcome.tf == pytest.approx(outcome.finest.tf, rel=1e-4)
     ver = outcome.result.shooting.verification
     assert ver["passed"] and ver["hamiltonian_relative_deviation"] < 1e-8
+
+
+def _without_velocity_arc(structure, joint):
+    """``structure`` with joint's first velocity-bound arc left out (the bang arc before it extended)."""
+    arc = next(a for a in structure.joint_arcs(joint) if a.kind == "velocity-bound")
+    before = next(a for a in structure.joint_arcs(joint) if a.end == arc.start)
+    return dataclasses.replace(structure, arcs=tuple(dataclasses.replace(before, end=arc.end) if a is before else a
+                                                     for a in structure.arcs if a is not arc))
+
+
+def test_the_last_iterate_of_a_failed_newton_is_never_certified(paper_result):
+    """Without joint 1's velocity-bound arc the paper's BVP does not converge; its last iterate is a
+    trajectory marked as not converged.  Its residual is far above LAST_ITERATE_RESIDUAL, so
+    shoot_and_update does not read it and raises Newton's error as it is."""
+    sh = paper_result.shooting
+    wrong = _without_velocity_arc(sh.structure, 1)
+    with pytest.raises(ConvergenceError) as failed:
+        shoot(sh.problem, wrong, paper_result.collocation[-1], nodes=sh.nodes, check=False)
+    last = last_iterate(sh.problem, wrong, failed.value, sh.nodes)
+    assert last is not None and not last.certified and last.verification["newton_converged"] is False
+    assert failed.value.diagnostics["history"][-1].residual > LAST_ITERATE_RESIDUAL
+    with pytest.raises(ConvergenceError, match=r"^damped Newton failed") as again:
+        shoot_and_update(sh.problem, wrong, paper_result.collocation[-1], sh.nodes)
+    assert "read again" not in str(again.value)
+
+
+def test_no_last_iterate_without_one(paper_result):
+    sh = paper_result.shooting
+    assert last_iterate(sh.problem, sh.structure, ConvergenceError("no iterate"), sh.nodes) is None
+
+
+# benchmarks/maneuvers.py --seed 1, maneuver 3: certified only from the last iterate of a Newton that
+# did not converge (r3lib 0.2.4 left it uncertified)
+FROM_LAST_ITERATE = Problem(objective="time", q0=(-0.913, -0.042, 1.925), qf=(1.92, 0.633, 0.165), load=4.15,
+                            umax=6.0)
+
+
+def test_a_maneuver_certified_from_the_last_iterate_of_a_failed_newton():
+    outcome = solve(FROM_LAST_ITERATE, regularize=False)
+    assert outcome.certified, outcome.reason
+    assert outcome.tf == pytest.approx(outcome.finest.tf, rel=1e-3)

@@ -13,7 +13,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..errors import StructureError
+from ..errors import ConvergenceError, StructureError
+from ..quiet import quiet_c_stdout
 from ..problem import Problem
 from . import conditions as cond
 from .bvp import Layout, build_residual, make_layout
@@ -170,6 +171,27 @@ def shoot(problem: Problem, structure: Structure, guess, nodes: int = 15,
     z, history = damped_newton(residual, z0, layout.floors(), options, positive_lengths(layout.lengths))
     seconds = time.perf_counter() - start
     return _finish(problem, layout, z, history, seconds, check, cvodes)
+
+
+def last_iterate(problem: Problem, structure: Structure, err: ConvergenceError, nodes: int = 15,
+                 cvodes: CvodesOptions = CvodesOptions()) -> ShootingSolution | None:
+    """The dense trajectory at the last iterate of a damped Newton that did not converge (``err``,
+    from :func:`shoot` with ``nodes``), never certified (``verification['newton_converged']`` False):
+    what :func:`~r3lib.indirect.structure_update.verified` reads a structure from where the BVP of a
+    hypothesis does not converge.  None where there is no iterate or it cannot be integrated (or
+    connected on a cruise)."""
+    z = err.diagnostics.get("z")
+    layout = make_layout(problem, structure, nodes)
+    if z is None or len(z) != layout.size:
+        return None
+    try:
+        with quiet_c_stdout(stderr=True):  # CVODES and the connection's IPOPT may complain along a poor iterate
+            sol = _finish(problem, layout, np.asarray(z, dtype=float), list(err.diagnostics.get("history", [])),
+                          0.0, False, cvodes)
+    except (StructureError, ConvergenceError, RuntimeError):  # a length <= 0, a connection or integration fails
+        return None
+    sol.verification.update(passed=False, newton_converged=False)
+    return sol
 
 
 SINGULAR_GAIN_FLOOR = 1e-12

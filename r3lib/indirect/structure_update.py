@@ -8,7 +8,9 @@ structure is read again from its dense trajectory (:func:`trajectory_sample`), w
 the minimum principle gives for those adjoints wherever a joint is off its state constraints,
 singular arcs and cruises: u_i = -u_max sign W_i for minimum time (eq. 22), the clipped stationary
 control for the regularized problem.  The BVP is solved again from that trajectory
-(:func:`guess_from_solution`), up to :data:`STRUCTURE_UPDATES` times (:func:`verified`).
+(:func:`guess_from_solution`), up to :data:`STRUCTURE_UPDATES` times (:func:`verified`).  Where
+Newton does not converge at all, its last iterate is read the same way (:func:`shoot_and_update`);
+that iterate itself is never a result.
 """
 from __future__ import annotations
 
@@ -22,7 +24,7 @@ from .bvp import make_layout
 from .guess import cruise_guess
 from .newton import NewtonOptions
 from .reader import Tolerances, read_structure
-from .solution import ShootingSolution, shoot
+from .solution import ShootingSolution, last_iterate, shoot
 from .structure import Structure
 from .verification import failed_checks
 
@@ -30,6 +32,13 @@ KEPT_ARCS = ("velocity-bound", "angle-bound", "singular", "cruise")
 """Arcs on which a joint's control is not given by the sign (or the clipped value) of its own
 switching function: the boundary controls of the state constraints, the singular control, and
 the second criterion's free motion on a cruise.  The sample keeps the trajectory's control there."""
+
+LAST_ITERATE_RESIDUAL = 1e-6
+"""The largest residual (max norm) of a failed Newton's last iterate that :func:`shoot_and_update`
+reads a structure from: farther from a solution its adjoints say little.  The one maneuver of
+``benchmarks/maneuvers.py`` (seed 1) certified this way stopped after 40 iterations at 1.9e-13,
+its correction no longer shrinking; of the 26 damped Newtons that failed in that benchmark's
+uncertified outcomes (0.2.5 without this limit), 3 stopped below 1e-6 and half above 0.3."""
 
 STRUCTURE_UPDATES = 4
 """Times the structure is read again from a rejected solution (:func:`verified`)."""
@@ -121,11 +130,12 @@ def verified(problem: Problem, trial: ShootingSolution, nodes: int, options: New
              tolerances: Tolerances | None = None) -> ShootingSolution:
     """``trial`` if it verifies; else the solution with the structure read again (with
     ``tolerances``) from the trial, up to :data:`STRUCTURE_UPDATES` times, until it reads the arcs
-    it was read from or Newton fails.  Raises StructureError naming the first trial's failed checks
-    and what each update gave."""
+    it was read from or Newton fails.  ``trial`` may be the last iterate of a Newton that did not
+    converge (:func:`~r3lib.indirect.solution.last_iterate`): it is only read from, never returned.
+    Raises StructureError naming the first trial's failed checks and what each update gave."""
     tol = tolerances or Tolerances()
-    failed = [_failures(problem, trial)]
-    for _ in range(STRUCTURE_UPDATES):
+    first_trial, failed = trial, [_failures(problem, trial)] if _converged(trial) else []
+    for update in range(1, STRUCTURE_UPDATES + 1):
         if trial.certified:
             return trial
         try:
@@ -140,13 +150,18 @@ def verified(problem: Problem, trial: ShootingSolution, nodes: int, options: New
             trial = shoot(problem, structure, guess_from_solution(problem, structure, trial, n), nodes=n,
                           options=options, check=False)
         except ConvergenceError as err:
-            failed.append(f"updated structure {len(failed)}: {err}")
+            failed.append(f"updated structure {update}: {err}")
             break
-        failed.append(f"updated structure {len(failed)}: {_failures(problem, trial)}")
+        failed.append(f"updated structure {update}: {_failures(problem, trial)}")
     if trial.certified:
         return trial
-    raise StructureError("the BVP converged, but the solution violates the necessary conditions (wrong switching "
-                         "structure?): " + "; ".join(failed))
+    raise StructureError(("the BVP converged, but the solution violates the necessary conditions (wrong switching "
+                          "structure?): " if _converged(first_trial) else "") + "; ".join(failed))
+
+
+def _converged(sol: ShootingSolution) -> bool:
+    """False for the last iterate of a Newton that did not converge (:func:`~r3lib.indirect.solution.last_iterate`)."""
+    return sol.verification.get("newton_converged", True)
 
 
 def _failures(problem: Problem, sol: ShootingSolution) -> str:
@@ -157,3 +172,25 @@ def _failures(problem: Problem, sol: ShootingSolution) -> str:
 def arc_kinds(structure: Structure) -> list[tuple]:
     """The structure's arcs without their times: (joint, kind, side) of each."""
     return [(a.joint, a.kind, a.side) for a in structure.arcs]
+
+
+def shoot_and_update(problem: Problem, structure: Structure, guess, nodes: int = 15,
+                     options: NewtonOptions = NewtonOptions(), tolerances: Tolerances | None = None) -> ShootingSolution:
+    """The certified shooting solution of ``structure`` (``guess`` a collocation solution), or of a
+    structure read again from its rejected solution (:func:`verified`), or from the last iterate
+    where Newton does not converge but its residual is below :data:`LAST_ITERATE_RESIDUAL`.  Raises StructureError or ConvergenceError (with the update's
+    outcome after Newton's message)."""
+    try:
+        trial = shoot(problem, structure, guess, nodes=nodes, options=options, check=False)
+    except ConvergenceError as err:
+        history = err.diagnostics.get("history", [])
+        if not history or history[-1].residual > LAST_ITERATE_RESIDUAL:
+            raise
+        trial = last_iterate(problem, structure, err, nodes)
+        if trial is None:
+            raise
+        try:
+            return verified(problem, trial, nodes, options, tolerances)
+        except (StructureError, ConvergenceError) as update:
+            raise ConvergenceError(f"{err}; read again from the last iterate: {update}", err.diagnostics) from err
+    return verified(problem, trial, nodes, options, tolerances)
