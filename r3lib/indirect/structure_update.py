@@ -9,8 +9,8 @@ the minimum principle gives for those adjoints wherever a joint is off its state
 singular arcs and cruises: u_i = -u_max sign W_i for minimum time (eq. 22), the clipped stationary
 control for the regularized problem.  The BVP is solved again from that trajectory
 (:func:`guess_from_solution`), up to :data:`STRUCTURE_UPDATES` times (:func:`verified`).  Where
-Newton does not converge at all, its last iterate is read the same way (:func:`shoot_and_update`);
-that iterate itself is never a result.
+Newton stops close to a solution without converging (:data:`LAST_ITERATE_RESIDUAL`), its last
+iterate is read the same way (:func:`shoot_and_update`); that iterate itself is never a result.
 """
 from __future__ import annotations
 
@@ -57,6 +57,7 @@ class TrajectorySample:
     w: np.ndarray
 
     def switching_functions(self) -> np.ndarray:
+        """W at the samples, (n, 3): what a collocation solution's estimates are to the reader."""
         return self.w
 
 
