@@ -113,3 +113,15 @@ def test_a_maneuver_certified_from_the_last_iterate_of_a_failed_newton():
     outcome = solve(FROM_LAST_ITERATE, regularize=False)
     assert outcome.certified, outcome.reason
     assert outcome.tf == pytest.approx(outcome.finest.tf, rel=1e-3)
+
+
+def test_a_rejected_solution_with_two_coinciding_junctions_is_a_structure_error_not_an_internal_one():
+    """Chapter 7's sweep, a maneuver certified at r3lib 0.2.2 and lost at 0.2.4: a cruise hypothesis
+    converged to a rejected solution whose interval lengths put two junctions at the same time, and
+    building its structure raised ValueError ('internal error'), which changed the mesh refinement.
+    Now that is a StructureError, and the maneuver is certified with its 0.2.2 tf."""
+    outcome = solve(Problem(objective="time", q0=(-2.8654, -0.8341, -0.2627), qf=(0.0965, -0.7252, 0.8893),
+                            load=11.23), regularize=False)
+    assert outcome.certified, outcome.reason
+    assert not any("internal error" in a for a in outcome.attempts)
+    assert outcome.tf == pytest.approx(1.112788078495148, abs=1e-9)

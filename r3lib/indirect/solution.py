@@ -238,6 +238,8 @@ def _finish(problem: Problem, layout: Layout, z: np.ndarray, history: list[Newto
             "the BVP converged, but the solution violates the necessary conditions "
             "(wrong switching structure?): " + "; ".join(failed_checks(problem, ver, traj))
         )
+    if np.any(np.diff(np.r_[0.0, times, tf]) <= 0):  # a length at rounding level: two junctions coincide
+        raise StructureError(f"an interval shrank to zero length after Newton: {lengths}")
     return ShootingSolution(
         problem=problem,
         structure=layout.structure.with_times(times, tf),
