@@ -45,6 +45,7 @@ from .solution import ShootingSolution, shoot
 from .structure import Arc, Structure
 from .structure_update import guess_from_solution, trajectory_sample, verified
 
+
 def regularized(problem: Problem, epsilon: float) -> Problem:
     """The regularized minimum-time problem J1 + epsilon J2 of a minimum-time ``problem``."""
     if problem.objective not in ("time", "regularized"):

@@ -135,7 +135,9 @@ def verified(problem: Problem, trial: ShootingSolution, nodes: int, options: New
     converge (:func:`~r3lib.indirect.solution.last_iterate`): it is only read from, never returned.
     Raises StructureError naming the first trial's failed checks and what each update gave."""
     tol = tolerances or Tolerances()
-    first_trial, failed = trial, [_failures(problem, trial)] if _converged(trial) else []
+    head = ("the BVP converged, but the solution violates the necessary conditions (wrong switching structure?): "
+            if _converged(trial) else "")
+    failed = [_failures(problem, trial)] if head else []
     for update in range(1, STRUCTURE_UPDATES + 1):
         if trial.certified:
             return trial
@@ -156,8 +158,7 @@ def verified(problem: Problem, trial: ShootingSolution, nodes: int, options: New
         failed.append(f"updated structure {update}: {_failures(problem, trial)}")
     if trial.certified:
         return trial
-    raise StructureError(("the BVP converged, but the solution violates the necessary conditions (wrong switching "
-                          "structure?): " if _converged(first_trial) else "") + "; ".join(failed))
+    raise StructureError(head + "; ".join(failed))
 
 
 def _converged(sol: ShootingSolution) -> bool:
@@ -179,8 +180,8 @@ def shoot_and_update(problem: Problem, structure: Structure, guess, nodes: int =
                      options: NewtonOptions = NewtonOptions(), tolerances: Tolerances | None = None) -> ShootingSolution:
     """The certified shooting solution of ``structure`` (``guess`` a collocation solution), or of a
     structure read again from its rejected solution (:func:`verified`), or from the last iterate
-    where Newton does not converge but its residual is below :data:`LAST_ITERATE_RESIDUAL`.  Raises StructureError or ConvergenceError (with the update's
-    outcome after Newton's message)."""
+    where Newton does not converge but its residual is below :data:`LAST_ITERATE_RESIDUAL`.  Raises
+    StructureError or ConvergenceError (with the update's outcome after Newton's message)."""
     try:
         trial = shoot(problem, structure, guess, nodes=nodes, options=options, check=False)
     except ConvergenceError as err:
@@ -192,6 +193,6 @@ def shoot_and_update(problem: Problem, structure: Structure, guess, nodes: int =
             raise
         try:
             return verified(problem, trial, nodes, options, tolerances)
-        except (StructureError, ConvergenceError) as update:
+        except StructureError as update:  # verified turns the updates' Newton failures into its message
             raise ConvergenceError(f"{err}; read again from the last iterate: {update}", err.diagnostics) from err
     return verified(problem, trial, nodes, options, tolerances)
