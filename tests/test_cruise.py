@@ -14,7 +14,7 @@ from r3lib.errors import StructureError
 from r3lib.hybrid import solve
 from r3lib.indirect import conditions as cond
 from r3lib.indirect.cruise import (BOUND_MARGIN, CONNECTION_TARGET, RK_STEPS, connect, connection_samples,
-                                   cruise_joints, free_slots)
+                                   cruise_joints, cruise_ode, free_slots)
 from r3lib.indirect.structure import Arc, Structure
 from r3lib.problem import Problem
 
@@ -63,6 +63,21 @@ def test_general_law_moves_lambda_f_unless_it_vanishes():
     y = _random_y(np.random.default_rng(4), free_zero=False)
     _, w_tilde = general.switching(y)
     assert np.max(np.abs(np.array(w_tilde)[[0, 2]])) > 1e-3
+
+
+def test_the_connections_rk4_is_the_classical_one():
+    """The connection's RK4 (one SX function since 0.2.7) gives what CasADi's fixed-step rk
+    integrator gives over a mesh interval, at a random state, controls and length."""
+    import casadi as ca
+
+    ode = cruise_ode(LAW)
+    rng = np.random.default_rng(3)
+    x0 = np.r_[rng.uniform(-1, 1, 3), 0.5 * rng.uniform(-1, 1, 3), 0.0, 0.0]
+    p = np.r_[rng.uniform(-5, 5, 4), 0.05, 3.25, 0.0, 0.0]
+    reference = ca.integrator("rk", "rk", ode.dae, 0.0, 1.0, {"number_of_finite_elements": RK_STEPS[0]})
+    ours = np.array(ode.steps(RK_STEPS[0])(x0=x0, p=p)["xf"]).ravel()
+    assert np.max(np.abs(ours - np.array(reference(x0=x0, p=p)["xf"]).ravel())) < 1e-13
+    assert np.max(np.abs(ours - x0)) > 1e-3  # the step moves the state
 
 
 def test_cruise_law_names_its_joints():

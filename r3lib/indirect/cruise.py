@@ -183,14 +183,29 @@ class _CruiseOde:
         return ca.integrator("cruise", "cvodes", self.dae, 0.0, grid, {"abstol": 1e-12, "reltol": 1e-12})
 
     def steps(self, rk_steps: int) -> ca.Function:
-        """The NLP's integrator over one mesh interval: RK4 in ``rk_steps`` steps, an SX expression
-        (exact derivatives for IPOPT); :func:`connection_samples` measures its error against CVODES."""
-        return ca.integrator("cruise_rk", "rk", self.dae, 0.0, 1.0,
-                             {"number_of_finite_elements": rk_steps, "expand": True})
+        """The NLP's integrator over one mesh interval: the classical RK4 in ``rk_steps`` equal steps
+        of s, one SX expression (x0, p) -> xf whose exact derivatives IPOPT evaluates fast;
+        :func:`connection_samples` measures its error against CVODES."""
+        return _rk4_steps(self.dae, rk_steps)
+
+
+def _rk4_steps(dae: dict, rk_steps: int) -> ca.Function:
+    """x(1) from x(0) = x0 of x' = ode(x, s, p) on s in [0, 1] by ``rk_steps`` classical RK4 steps."""
+    x, s, p = dae["x"], dae["t"], dae["p"]
+    f = ca.Function("cruise_ode", [x, s, p], [dae["ode"]])
+    x0 = ca.SX.sym("x0", x.numel())
+    h, y = 1.0 / rk_steps, x0
+    for i in range(rk_steps):
+        k1 = f(y, i * h, p)
+        k2 = f(y + 0.5 * h * k1, (i + 0.5) * h, p)
+        k3 = f(y + 0.5 * h * k2, (i + 0.5) * h, p)
+        k4 = f(y + h * k3, (i + 1) * h, p)
+        y = y + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    return ca.Function("cruise_rk", [x0, p], [y], ["x0", "p"], ["xf"])
 
 
 @functools.lru_cache(maxsize=None)
-def _cruise_ode(law: tuple) -> _CruiseOde:
+def cruise_ode(law: tuple) -> _CruiseOde:
     """x' = (qd, a + B u) with u_C from qdd_C = 0 and u_F = (1 - s) u_F0 + s u_F1, and the integrals;
     built once per law (the load is the parameter d[0])."""
     riding, free = cruise_joints(law)
@@ -217,7 +232,7 @@ def connect(problem, law, x1: np.ndarray, x2_free: np.ndarray, duration: float,
     ConvergenceError if IPOPT fails."""
     riding, free = cruise_joints(law)
     slots = free_slots(free)
-    ode = _cruise_ode(tuple(law))
+    ode = cruise_ode(tuple(law))
     step = ode.steps(rk_steps)
     d = ca.DM(problem.arc_parameters())
     h = duration / intervals
@@ -273,7 +288,7 @@ def connection_samples(problem, conn: Connection, per_interval: int) -> tuple[np
     per mesh interval and the first mesh point: t (n,) from t1, x (n, 6), u (n, 3), the integrals
     int sum u_i^2 and int sum (qd_i u_i)^2 from t1 (n, 2), and the largest mismatch between an
     interval's integrated end and the next mesh state."""
-    ode = _cruise_ode(conn.law)
+    ode = cruise_ode(conn.law)
     dense = ode.integrator(per_interval)
     free = cruise_joints(conn.law)[1]
     d = np.asarray(problem.arc_parameters(), dtype=float)
