@@ -59,3 +59,19 @@ def test_structure_text_has_a_code_for_every_arc_kind():
     assert structure_text(Structure(tuple(arcs), 0.5)) == "1: b+ s b- | 2: b+ | 3: b-"
     from r3lib.sweep import row
     assert set(row._ARC_CODES) == set(ARC_KINDS)
+
+
+def test_version_change_matches_maneuvers_by_their_inputs():
+    from r3lib.sweep.maneuvers import INPUT_COLUMNS
+
+    def versioned(k, certified, tf, structure="s"):
+        return {**dict(zip(INPUT_COLUMNS, (k, 0, 0, 1, 1, 1, 5.0, 7.5))), "certified": certified, "tf": tf,
+                "structure": structure}
+
+    old = [versioned(0, True, 1.0), versioned(1, False, 2.0), versioned(2, True, 0.5, "a"), versioned(3, True, 0.7),
+           versioned(9, True, 3.0)]
+    new = [versioned(3, False, 0.7), versioned(2, True, 0.5 + 1e-6, "b"), versioned(1, True, 2.0),
+           versioned(0, True, 1.0 + 1e-12), versioned(8, True, 1.0)]
+    v = study.version_change(old, new)
+    assert (v["shared"], v["certified old"], v["certified new"], v["gained"], v["lost"]) == (4, 3, 3, 1, 1)
+    assert [(key[0], a, b, sa, sb) for key, a, b, sa, sb in v["other extremal"]] == [(2, 0.5, 0.5 + 1e-6, "a", "b")]

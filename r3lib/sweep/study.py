@@ -17,6 +17,7 @@ from collections import Counter
 import numpy as np
 
 from ..model import QD_MAX, U_MAX
+from .maneuvers import INPUT_COLUMNS
 from .store import STATUSES
 
 RESULT_STATUSES = ("certified", "uncertified")
@@ -107,3 +108,25 @@ def verdict(rows: list[dict]) -> dict:
                       "qd2 active over most of the motion": active_summary(subset)[1]["active over most of the motion"],
                       "shadow prices": shadow_prices(subset)}
     return out
+
+
+SAME_TF = 1e-9
+"""Two certified minimum times of one maneuver closer than this [s] are the same."""
+
+
+def version_change(old: list[dict], new: list[dict]) -> dict:
+    """What a newer r3lib made of the maneuvers two stored sweeps share (matched by their inputs):
+    how many each certified, the maneuvers certified only by the new one or only by the old one,
+    and those both certified with minimum times that differ by more than :data:`SAME_TF`, as
+    (inputs, old tf, new tf, old structure, new structure).  Two certified results of one maneuver
+    are two extremals (solutions of the necessary conditions); the smaller tf is the better one."""
+    inputs = {tuple(r[c] for c in INPUT_COLUMNS): r for r in old}
+    pairs = [(inputs[key], r) for r in new if (key := tuple(r[c] for c in INPUT_COLUMNS)) in inputs]
+    return {"shared": len(pairs),
+            "certified old": sum(a["certified"] for a, _ in pairs),
+            "certified new": sum(b["certified"] for _, b in pairs),
+            "gained": sum(b["certified"] and not a["certified"] for a, b in pairs),
+            "lost": sum(a["certified"] and not b["certified"] for a, b in pairs),
+            "other extremal": [(tuple(a[c] for c in INPUT_COLUMNS), a["tf"], b["tf"], a["structure"], b["structure"])
+                               for a, b in pairs if a["certified"] and b["certified"]
+                               and abs(a["tf"] - b["tf"]) > SAME_TF]}
