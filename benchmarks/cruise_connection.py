@@ -1,12 +1,11 @@
 """Benchmark of the second criterion's connection on a cruise (r3lib.indirect.cruise.connect).
 
 The connection is an IPOPT problem (direct multiple shooting over CRUISE_INTERVALS mesh
-intervals, RK4 on each) that every converged BVP with a cruise solves, once per cruise; on the
-cruise maneuvers of the sweep it took most of the time of a certified solve.  This prints, for
-the cruise of maneuver 36 of ``benchmarks/maneuvers.py`` (seed 1, the maneuver of
+intervals, RK4 on each) that every converged BVP with a cruise solves, once per cruise.  This
+prints, for the cruise of maneuver 36 of ``benchmarks/maneuvers.py`` (seed 1, the maneuver of
 tests/test_cruise.py), the wall time of ``connect`` with its RK4 as one SX function (r3lib
 since 0.2.7) and with CasADi's ``rk`` integrator plugin (before), the median of REPEATS runs
-each, their ratio, IPOPT's iterations and the largest difference of the two connections.
+each, their ratio and the largest difference of the two connections.
 
 Run: ``.venv/bin/python benchmarks/cruise_connection.py``.
 """

@@ -75,3 +75,8 @@ def test_version_change_matches_maneuvers_by_their_inputs():
     v = study.version_change(old, new)
     assert (v["shared"], v["certified old"], v["certified new"], v["gained"], v["lost"]) == (4, 3, 3, 1, 1)
     assert [(key[0], a, b, sa, sb) for key, a, b, sa, sb in v["other extremal"]] == [(2, 0.5, 0.5 + 1e-6, "a", "b")]
+
+
+def test_differing_joints_of_two_structure_texts():
+    assert study.differing_joints("1: b+ b- | 2: b+ v+ b- | 3: b-", "1: b+ b- | 2: b+ b- | 3: b-") == [2]
+    assert study.differing_joints("1: b+ | 2: b+ | 3: b-", "1: b+ | 2: b+ | 3: b-") == []

@@ -48,6 +48,10 @@ _ARC_CODES = {"control-bound": "b", "velocity-bound": "v", "angle-bound": "a", "
               "singular": "s", "cruise": "r"}
 
 
+JOINT_SEPARATOR = " | "
+"""Between the joints' parts of :func:`structure_text`."""
+
+
 def structure_text(structure: Structure) -> str:
     """The switching structure in one short text, per joint the arcs in time order:
     b bang (u on its bound), v velocity bound, a angle bound, f free, c clipped, s singular, r cruise
@@ -63,7 +67,12 @@ def structure_text(structure: Structure) -> str:
             codes += [f"t{'+' if s.side > 0 else '-'}" for s in structure.touches
                       if s.joint == j and arc.start <= s.time < arc.end]
         parts.append(f"{j}: " + " ".join(codes))
-    return " | ".join(parts)
+    return JOINT_SEPARATOR.join(parts)
+
+
+def joint_structures(text: str) -> list[str]:
+    """The joints' parts of a :func:`structure_text`, joint 1 first."""
+    return text.split(JOINT_SEPARATOR)
 
 
 def shooting_active_shares(structure: Structure) -> list[float]:

@@ -18,6 +18,7 @@ import numpy as np
 
 from ..model import QD_MAX, U_MAX
 from .maneuvers import INPUT_COLUMNS
+from .row import joint_structures
 from .store import STATUSES
 
 RESULT_STATUSES = ("certified", "uncertified")
@@ -130,3 +131,9 @@ def version_change(old: list[dict], new: list[dict]) -> dict:
             "other extremal": [(tuple(a[c] for c in INPUT_COLUMNS), a["tf"], b["tf"], a["structure"], b["structure"])
                                for a, b in pairs if a["certified"] and b["certified"]
                                and abs(a["tf"] - b["tf"]) > SAME_TF]}
+
+
+def differing_joints(old_structure: str, new_structure: str) -> list[int]:
+    """The joints (1..3) whose arcs differ between two structure texts of one maneuver."""
+    return [j + 1 for j, (a, b) in enumerate(zip(joint_structures(old_structure), joint_structures(new_structure)))
+            if a != b]
