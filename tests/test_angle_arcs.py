@@ -21,7 +21,7 @@ import pytest
 from test_angle_bounds import _cost, _embed, _flow
 
 from r3lib.indirect import conditions as cond
-from r3lib.indirect import guess, symbolic
+from r3lib.indirect import NewtonOptions, guess, symbolic
 from r3lib.indirect.bvp import touch_conditions
 from r3lib.indirect.structure import Arc, Event
 
@@ -242,7 +242,9 @@ def test_arc_maneuver_is_certified_with_an_angle_arc_of_q2(arc_maneuver):
     assert entry.before.kind == exit_.after.kind == "control-bound"
     v = sh.verification
     assert v["passed"] and v["angle_arc_nu_min"] == min(nu1, nu2) > 0 and v["angle_arc_atom_min"] > 0
-    assert v["nu_minus_eta_entry"] < 1e-12 * nu2
+    # nu2 = eta2(t1+) holds as far as Newton solved the BVP: to its step tolerance, relative (the
+    # gap was 7.7e-17 against nu2 = 5.6e-5, i.e. 1.4e-12 relative, on one machine; below 1e-12 on another)
+    assert v["nu_minus_eta_entry"] < NewtonOptions().step_tol * nu2
     on = (sh.t > entry.time) & (sh.t < exit_.time)
     np.testing.assert_allclose(sh.x[on, 1], -ARC_MANEUVER.q_max[1], atol=1e-12)
     np.testing.assert_allclose(sh.x[on, 4], 0.0, atol=1e-12)

@@ -274,3 +274,65 @@ def test_sqp_reaches_the_same_points_in_few_iterations():
     assert sqp13.stats.iterations < 10
     with pytest.raises(ValueError, match="unknown NLP solver"):
         col.solve_collocation(p, 7, nlp_solver="npsol")
+
+
+# ---------------------------------------------------------------- the total variation term (smoothing)
+def two_carts(n: int, smoothing: float | None):
+    """Two double integrators, |u_1| <= 1 moving 1 and |u_2| <= 1 moving 1/4, rest to rest in least
+    time: cart 1 fixes tf = 2 (bang-bang), cart 2 has slack, so minimum time does not fix u_2."""
+    x, u = ca.SX.sym("x", 4), ca.SX.sym("u", 2)
+    ode = ca.Function("carts", [x, u], [ca.vertcat(x[2], x[3], u[0], u[1])])
+    tau = np.linspace(0, 1, n)
+    tr = transcription.transcribe(ode, tau, free_tf=True, smoothing=smoothing)
+    hi = tr.pack(np.full((n, 4), np.inf), np.ones((n, 2)), np.inf)
+    lo = -hi
+    lo[-1] = 0.0
+    guess = np.column_stack([np.outer(tau, [1.0, 0.25]), np.zeros((n, 2))])
+    return solve.solve_transcription(tr, guess, np.zeros((n, 2)), 2.5, lo, hi, [0, 0, 0, 0], [1, 0.25, 0, 0])
+
+
+def test_smoothing_gives_the_least_variation_control_of_a_free_joint():
+    """With rho sum |u_{k+1} - u_k| the free cart's control is the one of least variation that still
+    arrives at tf = 2: +a then -a with a = 4 d / tf^2 = 1/4 (its variation 2a is the least range
+    max u - min u of a rest-to-rest move of d in tf).  Cart 1's variation is fixed by its bang-bang
+    control, so the term costs no time: tf is the plain collocation's (2 + O(h^2), the switch
+    spread over one interval by the piecewise linear control), which leaves u_2 a ramp."""
+    rho, n = 1e-4, 41
+    raw, plain = two_carts(n, rho), two_carts(n, None)
+    assert raw.tf == pytest.approx(plain.tf, abs=1e-9)
+    assert abs(raw.tf - 2.0) < 1e-3
+    assert raw.objective == pytest.approx(raw.tf)  # the reported objective is tf, without the term
+    away = np.abs(np.arange(n) - (n - 1) / 2) > 1  # all but the points next to the switch at tf/2
+    t = np.linspace(0, 1, n)
+    assert np.allclose(raw.u[away, 1], np.where(t[away] < 0.5, 0.25, -0.25), atol=1e-3)
+    assert np.allclose(raw.u[away, 0], np.where(t[away] < 0.5, 1.0, -1.0), atol=1e-6)
+    assert np.all(np.abs(np.diff(raw.u[:, 1], 2))[away[1:-1]] < 1e-3)  # no alternation between grid points
+
+
+def test_smoothing_keeps_the_adjoint_estimates_and_refuses_a_bad_weight():
+    """The defect multipliers (adjoint estimates) come back with the defects' shape; rho <= 0 is refused."""
+    plain, smooth = two_carts(21, None), two_carts(21, 1e-6)
+    assert smooth.defect_multipliers.shape == plain.defect_multipliers.shape
+    # cart 1's adjoints (of x1, v1) fix tf and are the same; cart 2's are those of a different control
+    assert np.allclose(smooth.defect_multipliers[:, [0, 2]], plain.defect_multipliers[:, [0, 2]], atol=1e-5)
+    with pytest.raises(ValueError, match="smoothing weight"):
+        two_carts(5, 0.0)
+
+
+def test_smoothing_removes_remark_4s_oscillation(chain):
+    """On the paper's 81 points the controls of joints 2 and 3 alternate on their arcs by 9 to 10 V
+    per interval (Remark 4); with rho = 1e-6 s/V times the total variation they are smooth, at a
+    cost in tf well below the plain collocation's error (4.4e-5 s); the figure draws both."""
+    from r3lib.plots.collocation import smoothing_figure
+    sol = chain[-1]
+    smooth = col.solve_collocation(sol.problem, sol.t / sol.tf, guess=sol, smoothing=1e-6)
+    plain, smoothed = col.control_oscillation(sol), col.control_oscillation(smooth)
+    for j in (1, 2):
+        assert plain[j]["mean |du| on arc"] > 5.0 and smoothed[j]["mean |du| on arc"] < 0.5
+    assert 0.0 < smooth.tf - sol.tf < 2e-5
+    assert smooth.stats.smoothing == 1e-6 and sol.stats.smoothing is None
+    fig = smoothing_figure(sol, smooth)
+    gids = {line.get_gid() for ax in fig.axes for line in ax.get_lines()}
+    assert {f"{v}{j}-{k}" for v in ("u", "qd") for j in (1, 2, 3) for k in ("plain", "smoothed")} <= gids
+    with pytest.raises(ValueError, match="normalized grid"):
+        smoothing_figure(chain[-2], smooth)

@@ -55,6 +55,7 @@ class NLPStats:
     status: str  # IPOPT return status
     build_seconds: float = 0.0  # time to build the NLP (0 when it came from the cache)
     timings: dict = field(default_factory=dict)  # IPOPT's wall times per NLP function [s]
+    smoothing: float | None = None  # weight of the controls' total variation in the objective, if any
 
 
 @dataclass(frozen=True)
@@ -155,7 +156,7 @@ def robot_interval_functions(objective: str, compiled: bool,
 @functools.lru_cache(maxsize=64)
 def robot_transcription(
     objective: str, tau: tuple, tol: float, max_iter: int, compiled: bool, nlp_solver: str = "ipopt",
-    epsilon: float | None = None, weights: tuple = (1.0, 1.0, 1.0),
+    epsilon: float | None = None, weights: tuple = (1.0, 1.0, 1.0), smoothing: float | None = None,
 ) -> Transcription:
     """The NLP of the robot problem on a grid, built once per process.
 
@@ -175,6 +176,7 @@ def robot_transcription(
         interval=robot_interval_functions(integral, compiled, weights),
         nlp_solver=nlp_solver,
         regularization=epsilon if objective == "regularized" else None,
+        smoothing=smoothing,
     )
 
 
@@ -219,6 +221,7 @@ def solve_collocation(
     max_iter: int = 3000,
     compiled: bool = True,
     nlp_solver: str = "ipopt",
+    smoothing: float | None = None,
 ) -> CollocationSolution:
     """Solve ``problem`` by DIRCOL's direct collocation on ``grid`` (sec. 3.3).
 
@@ -230,6 +233,8 @@ def solve_collocation(
         cached on disk (:func:`compile_functions`; same results, faster).
     nlp_solver : 'ipopt' (default) or 'sqp' (an active-set SQP method, to
         compare iteration counts with the paper's NPSOL; slower here).
+    smoothing : a weight rho > 0 adds rho times the total variation of the
+        controls to the objective (:func:`~r3lib.collocation.transcription.smoothing_terms`).
     Raises ConvergenceError (InfeasibleProblemError for an infeasible NLP,
     e.g. a prescribed tf below the minimum time) unless IPOPT succeeds.
     """
@@ -242,7 +247,7 @@ def solve_collocation(
     if nlp_solver not in NLP_SOLVERS:
         raise ValueError(f"unknown NLP solver {nlp_solver!r}: expected one of {NLP_SOLVERS}")
     tr = robot_transcription(problem.objective, tuple(tau), float(tol), int(max_iter), bool(compiled), nlp_solver,
-                             problem.epsilon, problem.energy_weights)
+                             problem.epsilon, problem.energy_weights, smoothing)
     built = robot_transcription.cache_info().currsize > n_cached
     x0, u0, tf0 = _initial_guess(problem, tau, guess)
     lbz, ubz = box_bounds(problem, tr)
@@ -267,6 +272,7 @@ def _solution(problem: Problem, tr: Transcription, raw: RawSolution, built: bool
         status=raw.status,
         build_seconds=tr.build_seconds if built else 0.0,
         timings=raw.timings,
+        smoothing=tr.smoothing,
     )
     return CollocationSolution(
         problem=problem,

@@ -70,25 +70,32 @@ def solve_transcription(
     """
     z0 = np.clip(tr.pack(x_guess, u_guess, tf), lbz, ubz)
     p = tr.parameters(x_start, x_end, tf, theta)
+    ndef, nw = tr.nleq, tr.ny
+    s0 = np.abs(np.diff(np.reshape(z0[tr.nx * tr.n : (tr.nx + tr.nu) * tr.n], (tr.n, tr.nu)), axis=0)).ravel()
+    bounds = {"x0": np.concatenate([z0[tr.free], s0[: tr.n_slack]]),
+              "lbx": np.concatenate([lbz[tr.free], np.zeros(tr.n_slack)]),
+              "ubx": np.concatenate([ubz[tr.free], np.full(tr.n_slack, np.inf)]),
+              "lbg": np.concatenate([np.zeros(ndef), np.full(2 * tr.n_slack, -np.inf)]), "ubg": 0}
     t0 = time.perf_counter()
     with quiet_c_stdout() if tr.nlp_solver == "sqp" else contextlib.nullcontext():
-        res = tr.solver(x0=z0[tr.free], lbx=lbz[tr.free], ubx=ubz[tr.free], lbg=0, ubg=0, p=p)
+        res = tr.solver(**bounds, p=p)
     seconds = time.perf_counter() - t0
     stats = tr.solver.stats()
     status = str(stats["return_status"])
     w = np.array(res["x"]).ravel()
     z = np.zeros(tr.nz)
-    z[tr.free] = w
+    z[tr.free] = w[:nw]
     z[tr.fixed_indices()] = p[: len(tr.fixed_indices())]
     lam_z = np.zeros(tr.nz)
-    lam_z[tr.free] = np.array(res["lam_x"]).ravel()
+    lam_z[tr.free] = np.array(res["lam_x"]).ravel()[:nw]
     x, u, tf_sol = tr.unpack(z)
+    variation = (tr.smoothing or 0.0) * float(np.sum(w[nw:]))
     raw = RawSolution(
         x,
         u,
         tf_sol,
-        float(res["f"]),
-        np.reshape(np.array(res["lam_g"]).ravel(), (tr.n - 1, tr.nx)),
+        float(res["f"]) - variation,  # the objective of the problem, without the smoothing term
+        np.reshape(np.array(res["lam_g"]).ravel()[:ndef], (tr.n - 1, tr.nx)),
         lam_z,
         int(stats["iter_count"]),
         seconds,
@@ -96,7 +103,7 @@ def solve_transcription(
         {k[7:]: float(v) for k, v in stats.items() if k.startswith("t_wall_nlp")},
         np.array(res["lam_p"]).ravel(),
     )
-    _raise_unless_solved(tr, raw, float(np.abs(np.array(res["g"])).max(initial=0.0)))
+    _raise_unless_solved(tr, raw, float(np.abs(np.array(res["g"]).ravel()[:ndef]).max(initial=0.0)))
     return raw
 
 

@@ -65,6 +65,13 @@ class Transcription:
     nzjac: float
     build_seconds: float
     nlp_solver: str = "ipopt"
+    smoothing: float | None = None
+
+    @property
+    def n_slack(self) -> int:
+        """Slack variables of the total variation term (:func:`smoothing_terms`): one per control
+        and interval, after the free entries of z in the NLP's variables."""
+        return self.nu * (self.n - 1) if self.smoothing else 0
 
     @property
     def nx(self) -> int:
@@ -221,6 +228,25 @@ def _sqp_options(tol: float, max_iter: int) -> dict:
     }
 
 
+def smoothing_terms(z, w, nx: int, nu: int, n: int, weight: float):
+    """The total variation of the controls, weight sum_{k,j} |u_{k+1,j} - u_{k,j}|, as slack
+    variables s >= |u_{k+1} - u_k| (linear constraints u_{k+1} - u_k - s <= 0 and
+    u_k - u_{k+1} - s <= 0): (s, weight sum s, the constraints, their constant Jacobian in (w, s)).
+
+    On a velocity-constrained arc (Remark 4), and where a joint barely affects tf, the
+    minimum-time NLP hardly fixes the controls, and they alternate between grid points; the term
+    makes the choice, at a cost in tf below ``weight`` times the variation it removes.  A bang-bang
+    switch costs its jump whether sharp or spread over several intervals (a monotone path has the
+    same variation), so the term gives no reason to smear a switch.  Being linear it adds nothing
+    to the Hessian of the Lagrangian.
+    """
+    s = ca.MX.sym("s", nu * (n - 1))
+    u = ca.reshape(z[nx * n : (nx + nu) * n], nu, n)
+    du = ca.vec(u[:, 1:] - u[:, :-1])
+    g = ca.vertcat(du - s, -du - s)
+    return s, weight * ca.sum1(s), g, ca.jacobian(g, ca.vertcat(w, s))
+
+
 def _derivative_options(nlp_solver: str, w, p, objective, g, jac, hess) -> dict:
     """The assembled derivatives in the form each solver plugin expects."""
     lam_f, lam_g = ca.MX.sym("lam_f"), ca.MX.sym("lam_g", g.numel())
@@ -273,6 +299,7 @@ def transcribe(
     interval: tuple[ca.Function, ca.Function, ca.Function] | None = None,
     nlp_solver: str = "ipopt",
     regularization: float | None = None,
+    smoothing: float | None = None,
 ) -> Transcription:
     """Build the Hermite-Simpson NLP of an ODE ``ode(x[nx], u[nu][, theta]) -> xdot``.
 
@@ -284,6 +311,8 @@ def transcribe(
         (x7 of eq. 14); None with ``free_tf`` minimizes tf.
     regularization : with ``free_tf`` and ``mayer_state``, the weight epsilon of the
         objective tf + epsilon x_mayer(tf) (the regularized minimum time).
+    smoothing : a weight rho > 0 adds rho times the total variation of the controls to the
+        objective (:func:`smoothing_terms`); None (default) leaves the NLP as DIRCOL's.
     interval : the (defect, Jacobian, Hessian) functions of one interval, by
         default :func:`interval_functions` of ``ode`` (pass compiled ones,
         see :func:`compile_functions`, for speed).
@@ -302,6 +331,8 @@ def transcribe(
         raise ValueError("with a prescribed tf the objective needs a Mayer state (mayer_state)")
     if regularization is not None and not (free_tf and mayer_state is not None and regularization > 0):
         raise ValueError("a regularization weight needs a free tf, a Mayer state and a positive weight")
+    if smoothing is not None and not smoothing > 0:
+        raise ValueError(f"the smoothing weight must be positive, got {smoothing!r}")
     fixed_start = tuple(range(nx)) if fixed_start is None else tuple(int(i) for i in fixed_start)
     if fixed_end is None:
         fixed_end = tuple(i for i in range(nx) if i != mayer_state)
@@ -330,15 +361,25 @@ def transcribe(
         local = h_fun.map(n - 1)(zeta, dtau, theta, ca.reshape(lam_g, nx, n - 1))
         return ca.sparsity_cast(ca.mtimes(hess_a, local.nz[:]), hess_sp)
 
+    variables = w
+    if smoothing:  # the total variation term: slack variables after w, linear constraints after the defects
+        s, variation, g_tv, jac_tv = smoothing_terms(z, w, nx, nu, n, smoothing)
+        variables, objective, g_def = ca.vertcat(w, s), objective + variation, g
+        g, jac = ca.vertcat(g, g_tv), ca.vertcat(ca.horzcat(jac, ca.MX(jac.size1(), s.numel())), jac_tv)
+        hess_def = hess
+
+        def hess(lam_g):
+            return ca.diagcat(hess_def(lam_g[: g_def.numel()]), ca.MX(s.numel(), s.numel()))
+
     options = _ipopt_options(tol, max_iter) if nlp_solver == "ipopt" else _sqp_options(tol, max_iter)
-    options.update(_derivative_options(nlp_solver, w, p, objective, g, jac, hess))
+    options.update(_derivative_options(nlp_solver, variables, p, objective, g, jac, hess))
     plugin = "ipopt" if nlp_solver == "ipopt" else "sqpmethod"
     with quiet_c_stdout() if nlp_solver == "sqp" else contextlib.nullcontext():
-        solver = ca.nlpsol("dircol", plugin, {"x": w, "p": p, "f": objective, "g": g}, options)
+        solver = ca.nlpsol("dircol", plugin, {"x": variables, "p": p, "f": objective, "g": g}, options)
     nzjac = 100.0 * jac_sp.nnz() / (jac_sp.size1() * jac_sp.size2())
     return Transcription(
         ode, tau, free_tf, fixed_start, fixed_end, mayer_state, solver, free, nzjac, time.perf_counter() - t0,
-        nlp_solver,
+        nlp_solver, smoothing,
     )
 
 

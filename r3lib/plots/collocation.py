@@ -101,3 +101,28 @@ def hamiltonian_figure(sol: CollocationSolution) -> Figure:
     for ax in axes[0]:
         ax.set_xlabel("t [s]")
     return fig
+
+
+def smoothing_figure(plain: CollocationSolution, smoothed: CollocationSolution) -> Figure:
+    """The controls u_i (top) and velocities qd_i (bottom) of a minimum-time collocation and of the
+    same grid solved again with the controls' total variation in the objective
+    (:func:`~r3lib.collocation.transcription.smoothing_terms`); velocity bounds dotted."""
+    if plain.t.shape != smoothed.t.shape or not np.allclose(plain.t / plain.tf, smoothed.t / smoothed.tf, atol=1e-12):
+        raise ValueError("the two solutions must share their normalized grid")
+    fig, axes = _grid_figure(2, 3, height=2.6)
+    for sol, name, style in ((plain, "plain", ".-"), (smoothed, "smoothed", ".-")):
+        t_fine = np.linspace(0.0, sol.tf, 600)
+        qd_fine = sol.state(t_fine)[:, 3:6]
+        for j in range(3):
+            axes[0, j].plot(sol.t, sol.u[:, j], style, ms=2.5, lw=0.9, label=name, gid=f"u{j + 1}-{name}")
+            axes[1, j].plot(t_fine, qd_fine[:, j], "-", lw=1.0, label=name, gid=f"qd{j + 1}-{name}")
+    for j in range(3):
+        axes[0, j].set_ylabel(f"$u_{{{j + 1}}}$ [V]")
+        axes[1, j].set_ylabel(rf"$\dot q_{{{j + 1}}}$ [rad/s]")
+        axes[1, j].set_xlabel("t [s]")
+    axes[0, 0].legend(fontsize=8)
+    _bounds(axes[::-1], plain)  # _bounds puts the velocity bounds in row 0: the rows are swapped
+    rho = smoothed.stats.smoothing
+    fig.suptitle(f"Minimum-time collocation on {plain.stats.grid} points, plain and with "
+                 f"rho = {rho:g} s/V times the controls' total variation (dotted: bounds)")
+    return fig
