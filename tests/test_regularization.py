@@ -146,3 +146,34 @@ def test_uncertified_minimum_time_comes_with_the_certified_regularized_motion():
     lo, hi = out["t_min_bracket"]
     assert out["certified"] and out["epsilon"] == 1e-3 and lo < outcome.finest.tf < hi == out["tf"]
     assert "regularized (epsilon = 0.001) certified: t_min in" in outcome.summary()
+
+
+def test_a_chain_step_that_stops_short_from_its_warm_start_is_solved_from_the_refinement(monkeypatch):
+    """epsilon_chain warm-starts each epsilon from the last; where IPOPT stops short of its
+    tolerance from there, the step is solved from the paper's grid refinement as the first one is
+    (and an infeasible problem is still an error)."""
+    from r3lib.collocation.solve import InfeasibleProblemError
+    from r3lib.errors import ConvergenceError
+    from r3lib.studies import regularization as sr
+    calls = []
+
+    def refined(problem, grid):
+        calls.append(("refined", problem.epsilon))
+        return "cold"
+
+    def warm(problem, grid, guess):
+        calls.append(("warm", problem.epsilon))
+        raise ConvergenceError("IPOPT did not converge: Solved_To_Acceptable_Level")
+
+    monkeypatch.setattr(sr, "_refined_to", refined)
+    monkeypatch.setattr(sr, "solve_collocation", warm)
+    reg = rg.regularized(Problem.paper(), 1e-4)
+    assert sr._chain_step(reg, 21, None) == "cold" and calls == [("refined", 1e-4)]
+    assert sr._chain_step(reg, 21, "previous") == "cold" and calls[1:] == [("warm", 1e-4), ("refined", 1e-4)]
+
+    def infeasible(problem, grid, guess):
+        raise InfeasibleProblemError("no feasible point")
+
+    monkeypatch.setattr(sr, "solve_collocation", infeasible)
+    with pytest.raises(InfeasibleProblemError):
+        sr._chain_step(reg, 21, "previous")

@@ -22,8 +22,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..collocation import CollocationSolution, refine, solve_collocation
+from ..collocation import CollocationSolution, InfeasibleProblemError, refine, solve_collocation
 from ..collocation.dircol import PAPER_GRIDS
+from ..errors import ConvergenceError
 from ..indirect.regularization import regularized
 from ..problem import Problem
 
@@ -66,11 +67,26 @@ def epsilon_chain(problem: Problem, grid: int = 321, epsilons=EPSILONS, joints=N
     steps, guess = [], None
     for eps in epsilons:
         reg = regularized(problem, eps).with_(regularized_joints=joints)
-        sol = _refined_to(reg, grid) if guess is None else solve_collocation(reg, grid, guess=guess)
+        sol = _chain_step(reg, grid, guess)
         change = (np.nan,) * 3 if guess is None else _l1_change(sol, guess)
         steps.append(ChainStep(float(eps), sol, change))
         guess = sol
     return steps
+
+
+def _chain_step(reg: Problem, grid: int, guess: CollocationSolution | None) -> CollocationSolution:
+    """One step of :func:`epsilon_chain`: warm-started from the previous epsilon's solution, or, for
+    the first step and where IPOPT stops short of its tolerance from that start (it did, at
+    'Solved_To_Acceptable_Level', on a machine that rounds differently from the one this study
+    was first run on), from the paper's grid refinement."""
+    if guess is not None:
+        try:
+            return solve_collocation(reg, grid, guess=guess)
+        except InfeasibleProblemError:
+            raise
+        except ConvergenceError:
+            pass
+    return _refined_to(reg, grid)
 
 
 @dataclass(frozen=True)
