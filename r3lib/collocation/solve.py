@@ -71,8 +71,9 @@ def solve_transcription(
     z0 = np.clip(tr.pack(x_guess, u_guess, tf), lbz, ubz)
     p = tr.parameters(x_start, x_end, tf, theta)
     ndef, nw = tr.nleq, tr.ny
-    s0 = np.abs(np.diff(np.reshape(z0[tr.nx * tr.n : (tr.nx + tr.nu) * tr.n], (tr.n, tr.nu)), axis=0)).ravel()
-    bounds = {"x0": np.concatenate([z0[tr.free], s0[: tr.n_slack]]),
+    # the slacks of the total variation term (if any) start at |u_{k+1} - u_k| of the guess
+    s0 = np.abs(np.diff(tr.unpack(z0)[1], axis=0)).ravel() if tr.n_slack else np.zeros(0)
+    bounds = {"x0": np.concatenate([z0[tr.free], s0]),
               "lbx": np.concatenate([lbz[tr.free], np.zeros(tr.n_slack)]),
               "ubx": np.concatenate([ubz[tr.free], np.full(tr.n_slack, np.inf)]),
               "lbg": np.concatenate([np.zeros(ndef), np.full(2 * tr.n_slack, -np.inf)]), "ubg": 0}

@@ -364,12 +364,12 @@ def transcribe(
     variables = w
     if smoothing:  # the total variation term: slack variables after w, linear constraints after the defects
         s, variation, g_tv, jac_tv = smoothing_terms(z, w, nx, nu, n, smoothing)
-        variables, objective, g_def = ca.vertcat(w, s), objective + variation, g
+        variables, objective, n_def = ca.vertcat(w, s), objective + variation, g.numel()
         g, jac = ca.vertcat(g, g_tv), ca.vertcat(ca.horzcat(jac, ca.MX(jac.size1(), s.numel())), jac_tv)
         hess_def = hess
 
         def hess(lam_g):
-            return ca.diagcat(hess_def(lam_g[: g_def.numel()]), ca.MX(s.numel(), s.numel()))
+            return ca.diagcat(hess_def(lam_g[:n_def]), ca.MX(s.numel(), s.numel()))
 
     options = _ipopt_options(tol, max_iter) if nlp_solver == "ipopt" else _sqp_options(tol, max_iter)
     options.update(_derivative_options(nlp_solver, variables, p, objective, g, jac, hess))

@@ -110,11 +110,11 @@ def smoothing_figure(plain: CollocationSolution, smoothed: CollocationSolution) 
     if plain.t.shape != smoothed.t.shape or not np.allclose(plain.t / plain.tf, smoothed.t / smoothed.tf, atol=1e-12):
         raise ValueError("the two solutions must share their normalized grid")
     fig, axes = _grid_figure(2, 3, height=2.6)
-    for sol, name, style in ((plain, "plain", ".-"), (smoothed, "smoothed", ".-")):
+    for sol, name in ((plain, "plain"), (smoothed, "smoothed")):
         t_fine = np.linspace(0.0, sol.tf, 600)
         qd_fine = sol.state(t_fine)[:, 3:6]
         for j in range(3):
-            axes[0, j].plot(sol.t, sol.u[:, j], style, ms=2.5, lw=0.9, label=name, gid=f"u{j + 1}-{name}")
+            axes[0, j].plot(sol.t, sol.u[:, j], ".-", ms=2.5, lw=0.9, label=name, gid=f"u{j + 1}-{name}")
             axes[1, j].plot(t_fine, qd_fine[:, j], "-", lw=1.0, label=name, gid=f"qd{j + 1}-{name}")
     for j in range(3):
         axes[0, j].set_ylabel(f"$u_{{{j + 1}}}$ [V]")

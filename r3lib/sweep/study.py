@@ -118,8 +118,8 @@ SAME_TF = 1e-9
 def version_change(old: list[dict], new: list[dict]) -> dict:
     """What a second run (a newer r3lib, or the same on another machine) made of the maneuvers two
     stored sweeps share (matched by their inputs): how many each certified, the maneuvers certified
-    only by the new one or only by the old one, and those both certified with minimum times that differ by more than :data:`SAME_TF`, as
-    (inputs, old tf, new tf, old structure, new structure).  Two certified results of one maneuver
+    only by the new one or only by the old one, and those both certified with minimum times that
+    differ by more than :data:`SAME_TF`, as (inputs, old tf, new tf, old structure, new structure).  Two certified results of one maneuver
     are two extremals (solutions of the necessary conditions); the smaller tf is the better one."""
     inputs = {tuple(r[c] for c in INPUT_COLUMNS): r for r in old}
     pairs = [(inputs[key], r) for r in new if (key := tuple(r[c] for c in INPUT_COLUMNS)) in inputs]
