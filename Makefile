@@ -43,9 +43,13 @@ chromium:
 	@command -v $(CHROMIUM) >/dev/null || { apt-get update && apt-get install -y --no-install-recommends chromium; }
 
 # Unit tests of r3lib and nbval on every chapter notebook, on two processes (a test file stays on one,
-# so that the cells of a notebook run in order in one kernel).
+# so that the cells of a notebook run in order in one kernel).  They run with glibc's libm variants
+# for CPUs without FMA and AVX2 (GLIBC_TUNABLES; no effect where the CPU has neither): sin, cos and
+# exp then round differently in the last bit from the variants `make notebooks` used, as on another
+# machine, so an output stored with more digits than the computation determines fails here.
+OTHER_ROUNDING := GLIBC_TUNABLES=glibc.cpu.hwcaps=-AVX2_Usable,-FMA_Usable,-AVX2,-FMA
 test: venv
-	$(BIN)/python -m pytest tests book -n 2 --dist loadfile --nbval --nbval-current-env --nbval-sanitize-with tests/nbval_sanitize.cfg -v
+	$(OTHER_ROUNDING) $(BIN)/python -m pytest tests book -n 2 --dist loadfile --nbval --nbval-current-env --nbval-sanitize-with tests/nbval_sanitize.cfg -v
 
 unit: venv
 	$(BIN)/python -m pytest tests

@@ -21,7 +21,7 @@ from .collocation import PAPER_GRIDS, CollocationSolution, InfeasibleProblemErro
 from .collocation.transcription import refined_grid
 from .errors import ConvergenceError, StructureError
 from .indirect import CrossCheck, NewtonOptions, ShootingSolution, Structure, Tolerances, read_structure, shoot
-from .indirect import solve_switching_times
+from .indirect import solve_switching_times, without_failure_details
 from .indirect.reader import BRIDGING_TOLERANCES
 from .indirect.regularization import bracket, regularized
 from .indirect.structure_update import arc_kinds, shoot_and_update
@@ -135,9 +135,9 @@ class ManeuverOutcome:
         """(maneuver, collocation tf, structure, outcome) as text, for a table."""
         tf = f"{self.collocation_tf:.5f}"
         if self.structure is None:
-            return self.name, tf, "refused", self.refusal
+            return self.name, tf, "refused", without_failure_details(self.refusal)
         if self.result is None:
-            return self.name, tf, f"{self.structure.ns} points, shooting refused", self.refusal
+            return self.name, tf, f"{self.structure.ns} points, shooting refused", without_failure_details(self.refusal)
         events = ", ".join(f"{e.kind[:2]}{e.joint}" for e in self.structure.events)
         r, gap = self.result, self.result.cross_check_gap()
         cross = "no cross-check (not square)" if gap is None else f"cross-check gap < 1e-9: {gap < 1e-9}"

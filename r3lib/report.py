@@ -28,7 +28,9 @@ END = "<!-- end of the results table -->"
 @dataclass(frozen=True)
 class Result:
     """One printed result of the paper: what it is, its value and printed decimals, the glue key of
-    ours, the chapter that computes it and, where the digits differ, what the chapter found."""
+    ours, the chapter that computes it and, where the digits differ, what the chapter found.
+    ``ours_decimals``: the decimals of ours that the computation determines, where they are fewer
+    than two more than the paper prints."""
 
     quantity: str
     paper: float
@@ -36,6 +38,7 @@ class Result:
     key: str
     chapter: str
     note: str = ""
+    ours_decimals: int | None = None
 
 
 def _table1() -> list[Result]:
@@ -64,6 +67,11 @@ TABLE3_DECIMALS = {
 """Decimals of Table 3 as printed (tf, int sum u^2, int sum (qd u)^2)."""
 
 
+POWER_CROSS_DECIMALS = 3
+"""Decimals of the energy integral of the minimum-power motion that its collocation determines
+(chapter 6: another rounding of the same computation moves it by 3e-5, a refinement by 1e-4)."""
+
+
 def _table3() -> list[Result]:
     labels = ("tf", "int u^2", "int (qd u)^2")
     motions = {"state constrained minimum time": "min. time", "unconstrained minimum time": "min. time, no state bounds",
@@ -74,14 +82,16 @@ def _table3() -> list[Result]:
         for k, (label, value) in enumerate(zip(labels, values)):
             if k == 0 and name in ("minimum energy", "minimum power"):
                 continue  # prescribed, not a result
+            ours_decimals = None
             if name == "minimum power":
                 note = ("the paper's collocation is not converged" if k == optimum
                         else "the paper's value is too low; ours is known to about 4 digits")
+                ours_decimals = None if k == optimum else POWER_CROSS_DECIMALS
             else:
                 note = "" if k == optimum else "the paper's value is too low"
             star = " *" if k == optimum else ""
             rows.append(Result(f"Table 3, {motions[name]}, {label}{star}", value, TABLE3_DECIMALS[name][k],
-                               f"ch6_t3_{i}_{k}", "06_objectives", note))
+                               f"ch6_t3_{i}_{k}", "06_objectives", note, ours_decimals))
     return rows
 
 
@@ -135,7 +145,7 @@ def compare(result: Result, ours: float) -> Row:
         verdict = "same digits"
     else:
         verdict = "differs" + (f": {result.note}" if result.note else "") + f" (chapter {int(result.chapter[:2])})"
-    digits = d + 2  # ours with two digits more than the paper prints
+    digits = d + 2 if result.ours_decimals is None else result.ours_decimals  # two more than the paper prints
     return Row(result.quantity, f"{result.paper:.{d}f}", f"{ours:.{digits}f}", f"{ours - result.paper:+.1e}", verdict)
 
 

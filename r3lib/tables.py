@@ -27,5 +27,13 @@ def magnitude(value: float, floor: float | None = None) -> str:
     near a power of ten flips between two bounds from one run to the next, and the floor keeps
     such a table the same."""
     if floor is not None and abs(value) < floor:
-        return f"< {floor:.0e}"
+        return f"< 1e{round(math.log10(floor))}"
     return "0" if value == 0 else f"< 1e{math.floor(math.log10(abs(value))) + 1}"
+
+
+def significant(value: float, digits: int) -> float:
+    """``value`` rounded to ``digits`` significant digits, for a number glued into the prose or stored
+    in an output that nbval compares: only the digits the computation determines, so that a machine
+    whose rounding differs in the last digits of a result prints the same (0 stays 0)."""
+    return 0.0 if value == 0 else float(f"{value:.{digits - 1}e}")
+

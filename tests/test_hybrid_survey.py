@@ -2,6 +2,7 @@
 import pytest
 
 from r3lib.hybrid import survey
+from r3lib.indirect import without_failure_details
 from r3lib.problem import Problem
 
 
@@ -23,7 +24,8 @@ def test_paper_maneuver_is_solved_and_verified(outcomes):
 def test_load_1kg_is_refused_by_the_verification_with_its_message(outcomes):
     one = outcomes[1]
     assert one.structure is not None and one.result is None
-    assert one.refusal and one.row()[2].endswith("shooting refused") and one.row()[3] == one.refusal
+    assert one.refusal and one.row()[2].endswith("shooting refused")
+    assert one.row()[3] == without_failure_details(one.refusal)  # the table's text: the same on every machine
 
 
 def test_a_paper_grid_that_does_not_converge_is_skipped(monkeypatch):

@@ -43,3 +43,22 @@ def test_a_singular_newton_matrix_is_a_convergence_failure():
     residual = ca.Function("F", [z], [ca.vertcat(z[0] + z[1], 2 * z[0] + 2 * z[1] - 1)])
     with pytest.raises(ConvergenceError, match="singular"):
         damped_newton(residual, np.array([0.3, 0.2]), np.array([1e-4, 1e-4]))
+
+
+def test_failure_details_are_dropped_from_the_message():
+    """F(z) = z^2 + 1 has no root: from two starts Newton fails in different iterations with
+    different last corrections; without the details both messages say the same, and text around
+    the failure stays as it was."""
+    from r3lib.indirect.newton import without_failure_details
+
+    z = ca.SX.sym("z")
+    residual = ca.Function("F", [z], [z**2 + 1])
+    messages = []
+    for z0 in (3.0, 0.7):
+        with pytest.raises(ConvergenceError) as failure:
+            damped_newton(residual, np.array([z0]), np.array([1e-4]))
+        messages.append(f"structure 1: {failure.value}; next")
+    assert messages[0] != messages[1]
+    short = {without_failure_details(m) for m in messages}
+    assert short == {"structure 1: damped Newton failed: no damping factor >= 0.0001 reduces the Newton correction; next"}
+    assert without_failure_details("u2 lies between its bounds") == "u2 lies between its bounds"

@@ -36,6 +36,16 @@ def test_compare_at_the_papers_precision():
     assert report.compare(noted, 0.3296).verdict == "same digits"
 
 
+def test_ours_is_printed_to_the_digits_the_computation_determines():
+    """The minimum-power motion's energy is known to POWER_CROSS_DECIMALS decimals: the table prints
+    no more of it, and the verdict still compares at the paper's precision."""
+    power_energy = next(r for r in report.RESULTS if r.key == "ch6_t3_3_1")
+    assert power_energy.ours_decimals == report.POWER_CROSS_DECIMALS == 3
+    row = report.compare(power_energy, 28.1631)
+    assert row.ours == "28.163" and row.verdict.startswith("differs")
+    assert report.compare(report.Result("x", 0.49518904, 8, "k", "05_shooting"), 0.4951890358).ours == "0.4951890358"
+
+
 def _notebook(path, glued: dict):
     outputs = [{"output_type": "display_data", "metadata": {"scrapbook": {"name": k, "mime_prefix": report.GLUE_MIME[:-10]}},
                 "data": {report.GLUE_MIME: v}} for k, v in glued.items()]

@@ -26,3 +26,12 @@ def test_magnitude_floor_keeps_round_off_text_stable():
     assert magnitude(9.9e-13) == "< 1e-12" and magnitude(1.01e-12) == "< 1e-11"
     assert magnitude(9.9e-13, 1e-10) == magnitude(1.01e-12, 1e-10) == "< 1e-10"
     assert magnitude(3e-9, 1e-10) == "< 1e-8"
+    assert magnitude(3e-10, 1e-9) == magnitude(9e-10) == "< 1e-9"  # the floor reads as the bounds above it
+
+
+def test_significant_keeps_the_determined_digits():
+    from r3lib.tables import significant
+
+    assert significant(6.645926155179824e-05, 3) == significant(6.645926155174479e-05, 3) == 6.65e-05
+    assert significant(-0.00011050438818879664, 2) == -0.00011
+    assert significant(0.0, 3) == 0.0 and significant(28.1630650852, 8) == 28.163065

@@ -24,7 +24,7 @@ from .clip_law import Junction, junctions, node_times, shoot_clipped
 from .cross_check import CrossCheck, solve_switching_times
 from .guess import collocation_adjoints
 from .integrators import CvodesOptions
-from .newton import NewtonOptions, NewtonRecord
+from .newton import NewtonOptions, NewtonRecord, without_failure_details
 from .solution import ShootingSolution, shoot
 from .reader import Tolerances, read_structure
 from .structure import Arc, Event, Structure, Touch
@@ -34,4 +34,4 @@ from .verification import VERIFICATION_TOLERANCES, verify
 __all__ = ["Arc", "CrossCheck", "CvodesOptions", "Event", "Junction", "Layout", "NewtonOptions", "NewtonRecord",
            "ShootingSolution", "Structure", "Tolerances", "Touch", "Trajectory", "VERIFICATION_TOLERANCES",
            "collocation_adjoints", "junctions", "make_layout", "node_times", "read_structure", "shoot",
-           "shoot_clipped", "solve_switching_times", "verify"]
+           "shoot_clipped", "solve_switching_times", "verify", "without_failure_details"]

@@ -8,6 +8,7 @@ from CasADi's automatic differentiation of the residual (through CVODES).
 from __future__ import annotations
 
 from collections.abc import Callable
+import re
 from dataclasses import dataclass
 
 import casadi as ca
@@ -73,6 +74,17 @@ def _at_noise_floor(history: list[NewtonRecord], norm: float, options: NewtonOpt
     if not history or history[-1].damping != 1.0:
         return False
     return norm < options.noise_step_tol and norm > 0.5 * history[-1].step
+
+
+_FAILURE_DETAILS = re.compile(r"(damped Newton failed) in iteration \d+(: no damping factor >= \S+ reduces the Newton "
+                              r"correction) \(scaled norm [^,]+, residual [^)]+\)")
+
+
+def without_failure_details(message: str) -> str:
+    """``message`` with each damped Newton failure of :func:`damped_newton` shortened to what failed:
+    the iteration it failed in and its last correction and residual change with the machine's
+    rounding where the rest does not, so a table of reasons (the book's) keeps them out."""
+    return _FAILURE_DETAILS.sub(r"\1\2", message)
 
 
 BROYDEN_CONTRACTION = 0.25
