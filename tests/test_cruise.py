@@ -229,6 +229,15 @@ def test_a_free_joint_touching_its_bound_inside_the_cruise_moves_freely():
                                                                     ("control-bound", 1)]
 
 
+@pytest.mark.parametrize("point", [4, 35])
+def test_a_free_joint_touching_its_bound_next_to_the_cruise_moves_freely(point):
+    """A single grid point of joint 1 on its velocity bound right before the cruise (point 4, the
+    cruise is 5..34) or right after it (35) is part of its free motion, as inside the cruise: the
+    second criterion's connection keeps the bound there (it used to be refused)."""
+    assert _joint1_kinds(_synthetic(joint1_bound=slice(point, point + 1))) == [("control-bound", 1), ("cruise", 0),
+                                                                              ("control-bound", 1)]
+
+
 def test_a_free_joint_leaving_its_bound_a_grid_point_before_the_cruise_leaves_it_as_the_cruise_starts():
     """Joint 1 on its bound at points 2..3 and unsaturated at point 4, the last before the cruise: its
     velocity-bound arc ends where the cruise starts (the free joint comes from its bound)."""

@@ -279,18 +279,19 @@ def _segments_next_to_cruises(sol, j: int, lo: int, hi: int, tol: Tolerances, to
 
 def _outside_cruises(runs: list, cruises: list, joint: int, t: np.ndarray) -> list:
     """A free joint's constrained runs with the parts inside the cruises dropped (the cruise's motion
-    is the second criterion's): a velocity-bound run across an end of a cruise keeps its part
-    outside, which then ends (or starts) with the cruise.  Refuses an angle bound across an end and a
-    run across a whole cruise (two joints would ride)."""
+    is the second criterion's, and so is a velocity touch point at the grid point next to one): a
+    velocity-bound run across an end of a cruise keeps its part outside, which then ends (or starts)
+    with the cruise.  Refuses an angle bound across an end and a run across a whole cruise (two
+    joints would ride)."""
     out = []
     for r in runs:
         a_r, b_r, side, kind = r
         for a, b in cruises:
             if b_r < a - 1 or b + 1 < a_r:
                 continue
-            if a <= a_r and b_r <= b:  # inside (a touch point too): part of the free motion
+            if a <= a_r and b_r <= b or (a_r == b_r and kind == "velocity-bound"):  # inside, or a touch next to it
                 break
-            if (a_r < a and b < b_r) or kind != "velocity-bound" or a_r == b_r:
+            if (a_r < a and b < b_r) or kind != "velocity-bound":
                 where = "across the" if a_r < a and b < b_r else "at an end of the"
                 raise StructureError(f"{'qd' if kind == 'velocity-bound' else 'q'}{joint} is on its bound {where} "
                                      f"cruise from t = {t[a]:.4g} to {t[b + 1]:.4g}: not implemented", (t[a], t[b + 1]))
