@@ -82,11 +82,10 @@ def _table3() -> list[Result]:
         for k, (label, value) in enumerate(zip(labels, values)):
             if k == 0 and name in ("minimum energy", "minimum power"):
                 continue  # prescribed, not a result
-            ours_decimals = None
+            ours_decimals = POWER_CROSS_DECIMALS if name == "minimum power" and k != optimum else None
             if name == "minimum power":
                 note = ("the paper's collocation is not converged" if k == optimum
                         else "the paper's value is too low; ours is known to about 4 digits")
-                ours_decimals = None if k == optimum else POWER_CROSS_DECIMALS
             else:
                 note = "" if k == optimum else "the paper's value is too low"
             star = " *" if k == optimum else ""

@@ -26,9 +26,16 @@ def magnitude(value: float, floor: float | None = None) -> str:
     With ``floor`` (a power of ten) every value below it reads '< floor': a round-off residual
     near a power of ten flips between two bounds from one run to the next, and the floor keeps
     such a table the same."""
+    bound = decade_above(value, floor)
+    return "0" if bound == 0 else f"< 1e{round(math.log10(bound))}"
+
+
+def decade_above(value: float, floor: float | None = None) -> float:
+    """The power of ten that :func:`magnitude` prints, as a number to glue: the smallest 10^k above
+    |value| (``floor`` where |value| is below it; 0 for 0 without a floor)."""
     if floor is not None and abs(value) < floor:
-        return f"< 1e{round(math.log10(floor))}"
-    return "0" if value == 0 else f"< 1e{math.floor(math.log10(abs(value))) + 1}"
+        return floor
+    return 0.0 if value == 0 else 10.0 ** (math.floor(math.log10(abs(value))) + 1)
 
 
 def significant(value: float, digits: int) -> float:

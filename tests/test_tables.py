@@ -35,3 +35,10 @@ def test_significant_keeps_the_determined_digits():
     assert significant(6.645926155179824e-05, 3) == significant(6.645926155174479e-05, 3) == 6.65e-05
     assert significant(-0.00011050438818879664, 2) == -0.00011
     assert significant(0.0, 3) == 0.0 and significant(28.1630650852, 8) == 28.163065
+
+
+def test_decade_above_is_the_bound_magnitude_prints():
+    from r3lib.tables import decade_above
+
+    assert decade_above(7.4e-5) == 1e-4 and decade_above(2.1e-11, 1e-9) == 1e-9 and decade_above(0.0) == 0.0
+    assert magnitude(7.4e-5) == "< 1e-4" and magnitude(2.1e-11, 1e-9) == "< 1e-9"

@@ -7,8 +7,8 @@ from CasADi's automatic differentiation of the residual (through CVODES).
 """
 from __future__ import annotations
 
-from collections.abc import Callable
 import re
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import casadi as ca
