@@ -1,5 +1,6 @@
 """Tests of the switching structure reader (paper sec. 3.4, Table 2, Fig. 4)."""
 import types
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -9,7 +10,7 @@ from r3lib.collocation import refine
 from r3lib.errors import StructureError
 from r3lib.plots.shooting import figure4
 from r3lib.problem import Problem
-from r3lib.indirect import Arc, Structure, read_structure
+from r3lib.indirect import Arc, Structure, Tolerances, read_structure
 
 
 @pytest.fixture(scope="module")
@@ -132,6 +133,31 @@ def test_singular_control_is_refused():
         return np.where(t < 0.2, -7.5, np.where(t < 0.3, 1.0, 7.5))
     with pytest.raises(StructureError, match="between its bounds"):
         read_structure(synthetic(u2=u2))
+
+
+def _two_point_switch(t):
+    """u2 from -7.5 to 7.5 through two grid points between its bounds (t = 0.2375 and 0.25)."""
+    ramp = np.interp(t, [0.225, 0.2625], [-7.5, 7.5])
+    return np.where(t < 0.225, -7.5, np.where(t > 0.2625, 7.5, ramp))
+
+
+def test_a_switch_through_two_grid_points_is_refused_by_default_and_read_with_switch_points_2():
+    sol = synthetic(u2=_two_point_switch)
+    assert np.sum(np.abs(sol.u[:, 1]) < 7.5 * (1 - Tolerances().control)) == 2
+    with pytest.raises(StructureError, match="between its bounds at consecutive grid points"):
+        read_structure(sol)
+    arcs = read_structure(sol, replace(Tolerances(), switch_points=2)).joint_arcs(2)
+    assert [(a.kind, a.side) for a in arcs] == [("control-bound", -1), ("control-bound", 1)]
+    assert arcs[0].end == pytest.approx(0.24375)  # the zero of the piecewise linear control
+
+
+def test_two_grid_points_between_bounds_of_one_sign_are_not_a_switch():
+    def dip(t):
+        return np.where((t > 0.23) & (t < 0.26), -3.0, np.where(t < 0.4, -7.5, 7.5))
+    sol = synthetic(u2=dip)  # -7.5, then -3 at two grid points, -7.5 again, a switch at 0.4
+    assert np.sum(np.abs(sol.u[:, 1]) < 7.5 * (1 - Tolerances().control)) == 2
+    with pytest.raises(StructureError, match="between its bounds at consecutive grid points"):
+        read_structure(sol, replace(Tolerances(), switch_points=2))
 
 
 def test_events_at_the_same_time_are_refused():
@@ -263,3 +289,13 @@ def test_refined_grid_bisects_the_intervals_next_to_an_event():
     new = refined_grid(tau, [0.35], width=1)
     assert np.allclose(np.setdiff1d(new, tau), [0.25, 0.35, 0.45]) and np.all(np.diff(new) > 0)
     assert np.array_equal(refined_grid(tau, [], width=1), tau)
+
+
+def test_an_angle_arc_before_a_velocity_arc_is_read_in_time_order():
+    """The runs on the angle and on the velocity bound of one joint are checked for separation in
+    time order (the velocity run came first, and the reader refused 'constrained arcs at grid
+    points 31 and 5 are not separated')."""
+    sol = synthetic(qd2=lambda t: np.where((t > 0.3) & (t < 0.4), -1.5, -0.5 * np.sin(np.pi * t / 0.5)))
+    sol.x[5:9, 1] = -sol.problem.q_max[1]  # q2 on its bound at 4 grid points: an angle-bound arc
+    kinds = [a.kind for a in read_structure(sol).joint_arcs(2)]
+    assert kinds.index("angle-bound") < kinds.index("velocity-bound")

@@ -35,6 +35,11 @@ class Tolerances:
         (:mod:`r3lib.indirect.cruise`) where, on its inner grid points, every other joint's
         switching function estimate stays below ``cruise`` times its largest magnitude over
         the motion: the other joints get a ``cruise`` arc over the same interval.
+    switch_points : read a minimum-time control that lies inside its bounds at up to this many
+        consecutive grid points, between saturated points of opposite signs, as one bang-bang
+        switch (its time the zero of the piecewise linear control).  The collocation's control
+        can pass a switch through two grid points however fine the mesh is around it (the pair
+        halves with the local spacing); the default reads only a single point as a switch.
     """
 
     state: float = 1e-5
@@ -44,6 +49,7 @@ class Tolerances:
     angle_touch: int = 3
     singular: bool = False
     cruise: float = 0.0
+    switch_points: int = 1
 
 
 BRIDGING_TOLERANCES = Tolerances(gap_points=8, gap_depth=1e-3)

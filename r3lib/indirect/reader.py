@@ -45,8 +45,20 @@ def _control_segments(t, u, umax, lo, hi, t_end, tol: Tolerances, joint: int, ob
     if objective == "time":
         if tol.singular:
             return _singular_segments(t, _bang_through_touches(sat, touches), lo, hi, t_end, joint, len(t) - 1)
-        return _bang_segments(t, sat, lo, hi, t_end, joint)
+        return _bang_segments(t, _switches_through_runs(sat, lo, hi, tol.switch_points), lo, hi, t_end, joint)
     return _saturation_segments(t, sat, lo, hi, t_end, joint)
+
+
+def _switches_through_runs(sat: np.ndarray, lo: int, hi: int, points: int) -> np.ndarray:
+    """``sat`` with each run of 2 to ``points`` unsaturated grid points strictly inside lo..hi,
+    between saturated points of opposite signs, reduced to its first point (the switch; the
+    others take the new sign), so :func:`_bang_segments` reads it as one switch."""
+    sat = sat.copy()
+    for a, b in true_runs(sat[lo : hi + 1] == 0):
+        a, b = a + lo, b + lo
+        if 0 < b - a < points and a > lo and b < hi and sat[a - 1] * sat[b + 1] < 0:
+            sat[a + 1 : b + 1] = sat[b + 1]
+    return sat
 
 
 def _bang_segments(t, sat, lo, hi, t_end, joint) -> list[Arc]:
@@ -212,7 +224,7 @@ def _joint_arcs(sol, joint: int, tol: Tolerances,
                  constrained_runs(sol.x[:, j], problem.q_max[j], tol, f"q{joint}", t, touches=time_optimal,
                                   touch_points=tol.angle_touch)]
     mine = [(a, b) for a, b, riding in cruises if joint not in riding]
-    runs = _outside_cruises(runs, mine, joint, t)
+    runs = sorted(_outside_cruises(runs, mine, joint, t))  # velocity and angle runs in time order
     _check_separation([(a, b, s) for a, b, s, _ in runs], f"joint {joint}")
     runs = sorted(runs + [(a, b, 0, "cruise") for a, b in mine])
     touches = [(a, kind.split("-")[0]) for a, b, _, kind in runs if a == b]
