@@ -22,6 +22,7 @@ from .collocation.transcription import refined_grid
 from .errors import ConvergenceError, StructureError
 from .indirect import CrossCheck, NewtonOptions, ShootingSolution, Structure, Tolerances, read_structure, shoot
 from .indirect import solve_switching_times, without_failure_details
+from .indirect.cruise import singular_as_cruise
 from .indirect.reader import BRIDGING_TOLERANCES
 from .indirect.regularization import bracket, regularized
 from .indirect.structure_update import arc_kinds, shoot_and_update
@@ -263,6 +264,17 @@ class Outcome:
         return None if self.certified else "; ".join(self.attempts)
 
     @property
+    def obstacle(self) -> str | None:
+        """The reason in short: where a control lies inside its bounds over an arc that refinement
+        does not shrink, that finding and the first singular-arc hypothesis's refusal; else the last
+        attempt's message (None when certified)."""
+        if self.certified:
+            return None
+        arc = [a for a in self.attempts if a.startswith(NOT_SHRINKING)]
+        singular = [a for a in self.attempts if "singular arcs" in a.split(":")[0]]
+        return "; ".join(arc[:1] + singular[:1]) or (self.attempts[-1] if self.attempts else "")
+
+    @property
     def tf(self) -> float:
         return self.result.tf if self.certified else float(self.finest.tf)
 
@@ -278,7 +290,7 @@ class Outcome:
                     "trajectory": _trajectory_dict(self.result.shooting.t, self.result.shooting.x,
                                                    self.result.shooting.u)}
         sol = self.finest
-        out = {"certified": False, "reason": self.reason, "tf": self.tf, "objective": self.objective,
+        out = {"certified": False, "obstacle": self.obstacle, "reason": self.reason, "tf": self.tf, "objective": self.objective,
                "integrals": sol.integrals(), "best": f"collocation on {sol.stats.grid} points",
                "trajectory": _trajectory_dict(sol.t, sol.x[:, :6], sol.u)}
         if self.regularized is not None:
@@ -299,7 +311,8 @@ class Outcome:
                              for c in sh.second_criterion())
             return (f"certified: {value}; {sh.structure.ns} switching points, {sh.iterations} Newton iterations"
                     + chosen)
-        line = f"uncertified: {value} from collocation on {self.finest.stats.grid} points; reason: {self.reason}"
+        line = (f"uncertified: {value} from collocation on {self.finest.stats.grid} points; reason: "
+                f"{without_failure_details(self.obstacle)} ({len(self.attempts)} attempts, listed in the reason)")
         if self.regularized is not None and self.regularized.certified:
             lo, hi = bracket(self.regularized.result.shooting)
             line += (f"; regularized (epsilon = {self.regularized.problem.epsilon:g}) certified: "
@@ -331,6 +344,9 @@ def _trajectory_dict(t, x, u) -> dict:
             "u": np.asarray(u).tolist()}
 
 
+NOT_SHRINKING = "a control lies inside its bounds"
+"""How the attempt that stops the refinement begins: the interior-control region did not shrink."""
+
 INTERIOR = "lies between its bounds"
 """The reader's phrase for a control strictly inside its bounds at consecutive grid points."""
 
@@ -357,6 +373,8 @@ def _attempt(problem: Problem, sols: list, tol: Tolerances, nodes: int, options:
         attempts.append(f"{label}: internal error of the structure reader (please report): "
                         f"{type(err).__name__}: {err}")
         return None, [], []
+    if structure.has_singular_arcs and (cruise := singular_as_cruise(structure)) is not None:
+        structure, label = cruise, f"{label}, singular arcs beside two riding joints read as cruises"
     if structure.arcs in tried:
         return None, [], []
     tried.append(structure.arcs)
@@ -417,7 +435,7 @@ def solve(problem: Problem, grids=PAPER_GRIDS, rounds: int = REFINEMENT_ROUNDS, 
             break
         spans.append(max(interior) - min(interior) if interior else None)
         if _not_shrinking(spans):
-            attempts.append(f"a control lies inside its bounds over {spans[-1]:.3g} s on a mesh refined twice there "
+            attempts.append(f"{NOT_SHRINKING} over {spans[-1]:.3g} s on a mesh refined twice there "
                             f"(before {spans[-3]:.3g} s): not a short arc or cluster that refinement resolves, but "
                             "an arc where a control lies inside its bounds (a singular arc, or a joint that does "
                             "not fix tf)")

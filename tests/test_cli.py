@@ -119,6 +119,9 @@ def test_hybrid_uncertified_result_has_a_reason(capsys, monkeypatch):
     result = json.loads(out)
     assert code == 0 and result["certified"] is False
     assert "a structure the test refuses" in result["reason"] and "13 points" in result["reason"]
+    assert result["obstacle"] and len(result["obstacle"]) < len(result["reason"])  # the reason in short: some attempts
+    assert all(part in result["reason"].split("; ") for part in result["obstacle"].split("; "))
+    assert result["obstacle"] in result["summary"] and "attempts, listed in the reason" in result["summary"]
     grids = [row["grid"] for row in result["collocation"]]
     assert grids[:2] == [7, 13] and len(grids) == 2 + hybrid.REFINEMENT_ROUNDS and grids == sorted(grids)
     assert result["tf"] == pytest.approx(result["collocation"][-1]["tf"])  # the finest mesh

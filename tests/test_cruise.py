@@ -301,3 +301,36 @@ def test_a_switch_in_the_last_grid_interval_after_a_cruise_is_a_structure_error(
     sol.switching_functions()[39, 0] = 0.0
     with pytest.raises(StructureError, match="last grid interval"):
         read_structure(sol, Tolerances(cruise=0.02))
+
+
+def _riding(kind3: str = "velocity-bound") -> list[Arc]:
+    """Joint 1 on its velocity bound over [0.1, 0.8]; joint 3 on ``kind3`` over [0.2, 0.7], its upper
+    velocity bound (after u3 = u_max) or u3 = -u_max (between u3 = u_max arcs)."""
+    side, after = (1, -1) if kind3 == "velocity-bound" else (-1, 1)
+    return [Arc("control-bound", 1, 0.0, 0.1, 1), Arc("velocity-bound", 1, 0.1, 0.8, 1),
+            Arc("control-bound", 1, 0.8, 1.0, -1), Arc("control-bound", 3, 0.0, 0.2, 1),
+            Arc(kind3, 3, 0.2, 0.7, side), Arc("control-bound", 3, 0.7, 1.0, after)]
+
+
+def _with_singular_arc_of_joint_2(kind3: str = "velocity-bound") -> Structure:
+    return Structure(tuple(_riding(kind3) + [
+        Arc("control-bound", 2, 0.0, 0.15, 1), Arc("control-bound", 2, 0.15, 0.3, -1), Arc("singular", 2, 0.3, 0.6, 0),
+        Arc("control-bound", 2, 0.6, 0.75, 1), Arc("control-bound", 2, 0.75, 1.0, -1)]), 1.0)
+
+
+def test_a_singular_arc_beside_two_riding_joints_is_read_as_a_cruise():
+    """From the later entry (joint 3's, 0.2) to the earlier exit (joint 3's, 0.7); joint 2's bang arcs
+    that reach into it end or start there."""
+    from r3lib.indirect.cruise import singular_as_cruise
+
+    cruise = singular_as_cruise(_with_singular_arc_of_joint_2())
+    assert [(a.kind, a.start, a.end, a.side) for a in cruise.joint_arcs(2)] == [
+        ("control-bound", 0.0, 0.15, 1), ("control-bound", 0.15, 0.2, -1), ("cruise", 0.2, 0.7, 0),
+        ("control-bound", 0.7, 0.75, 1), ("control-bound", 0.75, 1.0, -1)]
+    assert cruise.joint_arcs(1) == _with_singular_arc_of_joint_2().joint_arcs(1) and not cruise.has_singular_arcs
+
+
+def test_a_singular_arc_beside_a_bang_arc_stays_singular():
+    from r3lib.indirect.cruise import singular_as_cruise
+
+    assert singular_as_cruise(_with_singular_arc_of_joint_2("control-bound")) is None

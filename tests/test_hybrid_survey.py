@@ -47,3 +47,14 @@ def test_a_paper_grid_that_does_not_converge_is_skipped(monkeypatch):
     assert outcome.certified
     assert [s.stats.grid for s in outcome.collocation][:4] == [7, 13, 21, 81]
     assert any("collocation on 47 points skipped" in a for a in outcome.attempts)
+
+
+def test_the_obstacle_of_an_uncertified_outcome_is_the_arc_finding_and_the_first_singular_refusal():
+    from r3lib.hybrid import NOT_SHRINKING, Outcome
+
+    attempts = ["81 points: u1 lies between its bounds at consecutive grid points t = 0.1, 0.2: ...",
+                f"{NOT_SHRINKING} over 0.1 s on a mesh refined twice there (before 0.1 s): not a short arc",
+                "120 points (singular arcs): the first refusal", "120 points (bridging reader, singular arcs): later"]
+    outcome = Outcome(None, [], None, attempts)
+    assert outcome.obstacle == f"{attempts[1]}; {attempts[2]}"
+    assert Outcome(None, [], None, attempts[:1]).obstacle == attempts[0]

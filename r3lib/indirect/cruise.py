@@ -40,7 +40,7 @@ by CVODES, so the spliced motion satisfies the state equations to the integrator
 from __future__ import annotations
 
 import functools
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import casadi as ca
 import numpy as np
@@ -49,6 +49,7 @@ from ..errors import ConvergenceError
 from ..model import integrand
 from .families import NX, ParametricProblem, split_dynamics
 from .grid_runs import Tolerances, constrained_runs, true_runs
+from .structure import Arc, Structure
 
 CRUISE_INTERVALS = 32
 """Mesh intervals of the second criterion's controls on a cruise (:func:`connect`)."""
@@ -151,6 +152,34 @@ def cruise_runs(sol, tol: Tolerances) -> list[tuple[int, int, tuple[int, ...]]]:
                 and any((b, c) in ends for c in riding):
             out.append((a, b, tuple(c + 1 for c in riding)))
     return out
+
+
+def singular_as_cruise(structure: Structure) -> Structure | None:
+    """``structure`` with each singular arc of a joint f on which both other joints ride their
+    velocity bounds read as a cruise instead, or None if it has no such arc.
+
+    By (C1) the adjoints of f vanish there, so u_f appears in no time derivative of W~_f and the
+    singular control cannot be computed (the BVP refuses such an arc,
+    :func:`~r3lib.indirect.solution.check_singular_order`): minimum time leaves u_f free, and the
+    second criterion chooses it.  The cruise spans the interval on which both ride, [t1, t2], from
+    the later entry to the earlier exit; f's arcs that reach into it end at t1 or start at t2, and
+    its arcs and touch points inside it become part of its free motion."""
+    arcs, touches = list(structure.arcs), list(structure.touches)
+    for arc in (a for a in structure.arcs if a.kind == "singular"):
+        others = [structure.arc_at(j, 0.5 * (arc.start + arc.end)) for j in (1, 2, 3) if j != arc.joint]
+        if arc not in arcs or not all(o.kind == "velocity-bound" for o in others):  # not in: in a cruise already
+            continue
+        t1, t2 = max(o.start for o in others), min(o.end for o in others)
+        mine = [a for a in arcs if a.joint == arc.joint and a.kind != "cruise"]
+        kept = [a for a in mine if a.end <= t1 or a.start >= t2] + \
+            [replace(a, end=t1) for a in mine if a.start < t1 < a.end] + \
+            [replace(a, start=t2) for a in mine if a.start < t2 < a.end]
+        arcs = [a for a in arcs if a.joint != arc.joint or a.kind == "cruise"] + kept + \
+            [Arc("cruise", arc.joint, t1, t2, 0)]
+        touches = [s for s in touches if s.joint != arc.joint or not t1 <= s.time <= t2]
+    if len(arcs) == len(structure.arcs) and set(arcs) == set(structure.arcs):
+        return None
+    return replace(structure, arcs=tuple(arcs), touches=tuple(touches), grid_times=())
 
 
 # --------------------------------------------------------------------------
