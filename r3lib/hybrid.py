@@ -197,19 +197,15 @@ estimates of the free joints are noisy (up to 10 % of their largest magnitude ov
 of ``benchmarks/maneuvers.py``, maneuver 42, with no consistent sign against their ringing
 controls).  Tried after every other hypothesis of a mesh; the verification judges."""
 
-SWITCH_POINTS = 2
-"""The last hypotheses of a mesh read a minimum-time control inside its bounds at up to this many
-consecutive grid points between opposite bounds as one switch (``Tolerances.switch_points``)."""
-
-_READERS = (Tolerances(), BRIDGING_TOLERANCES, *CRUISE_TOLERANCES, ANGLE_ARC_TOLERANCES,
-            *(replace(tol, cruise=CRUISE_NOISY_SWITCHING) for tol in (Tolerances(), BRIDGING_TOLERANCES)))
-READER_TOLERANCES = (*_READERS, *(replace(tol, switch_points=SWITCH_POINTS) for tol in _READERS))
+READER_TOLERANCES = (Tolerances(), BRIDGING_TOLERANCES, *CRUISE_TOLERANCES, ANGLE_ARC_TOLERANCES,
+                     *(replace(tol, cruise=CRUISE_NOISY_SWITCHING) for tol in (Tolerances(), BRIDGING_TOLERANCES)))
 """The structure hypotheses tried on every mesh, in order: the default reader, then the one that
 bridges Remark 4's oscillations of qd on a velocity-bound arc, then both with cruises, then short
-angle-bound runs read as arcs, then cruises read with the looser :data:`CRUISE_NOISY_SWITCHING`;
-then all of these again with two unsaturated grid points between opposite bounds read as one
-switch (:data:`SWITCH_POINTS`).  A hypothesis that reads the same arcs as an earlier one is not
-tried again."""
+angle-bound runs read as arcs, then cruises read with the looser :data:`CRUISE_NOISY_SWITCHING` (a
+hypothesis that reads the same arcs as an earlier one is not tried again).  Reading two unsaturated
+grid points between opposite bounds as one switch (``Tolerances.switch_points = 2``) as a further
+hypothesis certified none more of ``benchmarks/maneuvers.py``'s 60 minimum-time maneuvers and lost
+one (its refinements followed that hypothesis's trouble spots), at 16 % more time; it is not tried."""
 
 SINGULAR_CONTROL_TOLERANCE = 1e-2
 """Relative distance to u_max that the first singular hypothesis counts as saturated.  Where a

@@ -283,9 +283,8 @@ def test_noisy_switching_functions_on_a_long_cruise_are_read_by_the_looser_hypot
     sol.switching_functions()[5:35, 0] = 0.08 * (-1.0) ** np.arange(30)
     assert cruise_runs(sol, Tolerances(cruise=CRUISE_SWITCHING)) == []
     assert cruise_runs(sol, Tolerances(cruise=CRUISE_NOISY_SWITCHING)) == [(5, 34, (2,))]
-    for points in {t.switch_points for t in READER_TOLERANCES}:  # in each block of switch readings
-        block = [t.cruise for t in READER_TOLERANCES if t.switch_points == points]
-        assert block.index(CRUISE_NOISY_SWITCHING) > max(k for k, c in enumerate(block) if c == CRUISE_SWITCHING)
+    assert [t.cruise for t in READER_TOLERANCES].index(CRUISE_NOISY_SWITCHING) > \
+        max(k for k, t in enumerate(READER_TOLERANCES) if t.cruise == CRUISE_SWITCHING)
 
 
 def test_a_switch_in_the_last_grid_interval_after_a_cruise_is_a_structure_error():
