@@ -202,10 +202,8 @@ READER_TOLERANCES = (Tolerances(), BRIDGING_TOLERANCES, *CRUISE_TOLERANCES, ANGL
 """The structure hypotheses tried on every mesh, in order: the default reader, then the one that
 bridges Remark 4's oscillations of qd on a velocity-bound arc, then both with cruises, then short
 angle-bound runs read as arcs, then cruises read with the looser :data:`CRUISE_NOISY_SWITCHING` (a
-hypothesis that reads the same arcs as an earlier one is not tried again).  Reading two unsaturated
-grid points between opposite bounds as one switch (``Tolerances.switch_points = 2``) as a further
-hypothesis certified none more of ``benchmarks/maneuvers.py``'s 60 minimum-time maneuvers and lost
-one (its refinements followed that hypothesis's trouble spots), at 16 % more time; it is not tried."""
+hypothesis that reads the same arcs as an earlier one is not tried again).  Not tried: the readers
+with ``switch_points = 2``, which certified none more of the 60 of ``benchmarks/maneuvers.py``."""
 
 SINGULAR_CONTROL_TOLERANCE = 1e-2
 """Relative distance to u_max that the first singular hypothesis counts as saturated.  Where a
@@ -261,9 +259,8 @@ class Outcome:
 
     @property
     def obstacle(self) -> str | None:
-        """The reason in short: where a control lies inside its bounds over an arc that refinement
-        does not shrink, that finding and the first singular-arc hypothesis's refusal; else the last
-        attempt's message (None when certified)."""
+        """The reason in short: an interior-control arc that refinement does not shrink and the first
+        singular-arc hypothesis's refusal; else the last attempt's message (None when certified)."""
         if self.certified:
             return None
         arc = [a for a in self.attempts if a.startswith(NOT_SHRINKING)]
@@ -286,8 +283,8 @@ class Outcome:
                     "trajectory": _trajectory_dict(self.result.shooting.t, self.result.shooting.x,
                                                    self.result.shooting.u)}
         sol = self.finest
-        out = {"certified": False, "obstacle": self.obstacle, "reason": self.reason, "tf": self.tf, "objective": self.objective,
-               "integrals": sol.integrals(), "best": f"collocation on {sol.stats.grid} points",
+        out = {"certified": False, "obstacle": self.obstacle, "reason": self.reason, "tf": self.tf,
+               "objective": self.objective, "integrals": sol.integrals(), "best": f"collocation on {sol.stats.grid} points",
                "trajectory": _trajectory_dict(sol.t, sol.x[:, :6], sol.u)}
         if self.regularized is not None:
             out["regularized"] = {"epsilon": self.regularized.problem.epsilon, **self.regularized.as_dict()}
@@ -330,7 +327,6 @@ def _reader_label(tol: Tolerances) -> str:
          if tol.cruise else []) + \
         (["short angle-bound runs as arcs"] if tol.angle_touch != plain.angle_touch else []) + \
         (["singular arcs"] if tol.singular else []) + \
-        ([f"switches through {tol.switch_points} grid points"] if tol.switch_points != plain.switch_points else []) + \
         ([f"saturated within {tol.control:g}"] if tol.control != Tolerances().control else [])
     return f" ({', '.join(words)})" if words else ""
 
@@ -340,11 +336,9 @@ def _trajectory_dict(t, x, u) -> dict:
             "u": np.asarray(u).tolist()}
 
 
-NOT_SHRINKING = "a control lies inside its bounds"
-"""How the attempt that stops the refinement begins: the interior-control region did not shrink."""
+NOT_SHRINKING = "a control lies inside its bounds"  # how the attempt that stops the refinement begins
 
-INTERIOR = "lies between its bounds"
-"""The reader's phrase for a control strictly inside its bounds at consecutive grid points."""
+INTERIOR = "lies between its bounds"  # the reader's phrase for a control inside its bounds at consecutive points
 
 
 def _not_shrinking(spans: list) -> bool:

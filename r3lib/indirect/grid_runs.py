@@ -113,3 +113,13 @@ def constrained_runs(values: np.ndarray, bound: float, tol: Tolerances, what: st
     return sorted(out)
 
 
+def switches_through_runs(sat: np.ndarray, lo: int, hi: int, points: int) -> np.ndarray:
+    """``sat`` with each run of 2 to ``points`` unsaturated grid points strictly inside lo..hi,
+    between saturated points of opposite signs, reduced to its first point (the switch; the
+    others take the new sign), so the structure reader reads it as one switch."""
+    sat = sat.copy()
+    for a, b in true_runs(sat[lo : hi + 1] == 0):
+        a, b = a + lo, b + lo
+        if 0 < b - a < points and a > lo and b < hi and sat[a - 1] * sat[b + 1] < 0:
+            sat[a + 1 : b + 1] = sat[b + 1]
+    return sat

@@ -26,7 +26,8 @@ import numpy as np
 
 from ..errors import StructureError
 from .cruise import cruise_runs
-from .grid_runs import BRIDGING_TOLERANCES, Tolerances, constrained_runs, true_runs  # noqa: F401 (the API)
+from .grid_runs import (BRIDGING_TOLERANCES, Tolerances, constrained_runs,  # noqa: F401 (the API)
+                        switches_through_runs, true_runs)
 from .structure import TOUCH_KINDS, Arc, Structure, Touch
 
 
@@ -45,20 +46,8 @@ def _control_segments(t, u, umax, lo, hi, t_end, tol: Tolerances, joint: int, ob
     if objective == "time":
         if tol.singular:
             return _singular_segments(t, _bang_through_touches(sat, touches), lo, hi, t_end, joint, len(t) - 1)
-        return _bang_segments(t, _switches_through_runs(sat, lo, hi, tol.switch_points), lo, hi, t_end, joint)
+        return _bang_segments(t, switches_through_runs(sat, lo, hi, tol.switch_points), lo, hi, t_end, joint)
     return _saturation_segments(t, sat, lo, hi, t_end, joint)
-
-
-def _switches_through_runs(sat: np.ndarray, lo: int, hi: int, points: int) -> np.ndarray:
-    """``sat`` with each run of 2 to ``points`` unsaturated grid points strictly inside lo..hi,
-    between saturated points of opposite signs, reduced to its first point (the switch; the
-    others take the new sign), so :func:`_bang_segments` reads it as one switch."""
-    sat = sat.copy()
-    for a, b in true_runs(sat[lo : hi + 1] == 0):
-        a, b = a + lo, b + lo
-        if 0 < b - a < points and a > lo and b < hi and sat[a - 1] * sat[b + 1] < 0:
-            sat[a + 1 : b + 1] = sat[b + 1]
-    return sat
 
 
 def _bang_segments(t, sat, lo, hi, t_end, joint) -> list[Arc]:
