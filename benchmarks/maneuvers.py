@@ -88,7 +88,8 @@ def classify(certified: bool, reason: str | None) -> str:
     if singular:
         last = (plain_singular or singular)[-1]
         word = next((label for label, phrase in SINGULAR_REASONS if phrase in last), last[:60])
-        return "singular arc tried: " + word
+        as_cruise = "read as cruises" in last.split(":")[0]  # beside two riding joints (r3lib.indirect.cruise)
+        return ("singular arc read as a cruise beside two riding joints: " if as_cruise else "singular arc tried: ") + word
     plain = [a for a in attempts if "(" not in a.split(":")[0]]  # the default reader's word on the last mesh
     last = (plain or attempts)[-1]
     return next((label for label, phrase in REASONS if phrase in last), "other: " + last[:60])
