@@ -202,8 +202,9 @@ READER_TOLERANCES = (Tolerances(), BRIDGING_TOLERANCES, *CRUISE_TOLERANCES, ANGL
 """The structure hypotheses tried on every mesh, in order: the default reader, then the one that
 bridges Remark 4's oscillations of qd on a velocity-bound arc, then both with cruises, then short
 angle-bound runs read as arcs, then cruises read with the looser :data:`CRUISE_NOISY_SWITCHING` (a
-hypothesis that reads the same arcs as an earlier one is not tried again).  Not tried: the readers
-with ``switch_points = 2``, which certified none more of the 60 of ``benchmarks/maneuvers.py``."""
+hypothesis that reads the same arcs as an earlier one is not tried again).  Reading two unsaturated
+grid points between opposite bounds as one switch certified none more of the 60 of
+``benchmarks/maneuvers.py`` (0.2.10, tried and removed)."""
 
 SINGULAR_CONTROL_TOLERANCE = 1e-2
 """Relative distance to u_max that the first singular hypothesis counts as saturated.  Where a

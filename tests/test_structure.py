@@ -1,6 +1,5 @@
 """Tests of the switching structure reader (paper sec. 3.4, Table 2, Fig. 4)."""
 import types
-from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -141,23 +140,11 @@ def _two_point_switch(t):
     return np.where(t < 0.225, -7.5, np.where(t > 0.2625, 7.5, ramp))
 
 
-def test_a_switch_through_two_grid_points_is_refused_by_default_and_read_with_switch_points_2():
+def test_a_switch_through_two_grid_points_is_refused():
     sol = synthetic(u2=_two_point_switch)
     assert np.sum(np.abs(sol.u[:, 1]) < 7.5 * (1 - Tolerances().control)) == 2
     with pytest.raises(StructureError, match="between its bounds at consecutive grid points"):
         read_structure(sol)
-    arcs = read_structure(sol, replace(Tolerances(), switch_points=2)).joint_arcs(2)
-    assert [(a.kind, a.side) for a in arcs] == [("control-bound", -1), ("control-bound", 1)]
-    assert arcs[0].end == pytest.approx(0.24375)  # the zero of the piecewise linear control
-
-
-def test_two_grid_points_between_bounds_of_one_sign_are_not_a_switch():
-    def dip(t):
-        return np.where((t > 0.23) & (t < 0.26), -3.0, np.where(t < 0.4, -7.5, 7.5))
-    sol = synthetic(u2=dip)  # -7.5, then -3 at two grid points, -7.5 again, a switch at 0.4
-    assert np.sum(np.abs(sol.u[:, 1]) < 7.5 * (1 - Tolerances().control)) == 2
-    with pytest.raises(StructureError, match="between its bounds at consecutive grid points"):
-        read_structure(sol, replace(Tolerances(), switch_points=2))
 
 
 def test_events_at_the_same_time_are_refused():

@@ -164,7 +164,7 @@ def singular_as_cruise(structure: Structure) -> Structure | None:
     second criterion chooses it.  The cruise spans the interval on which both ride, [t1, t2], from
     the later entry to the earlier exit; f's arcs that reach into it end at t1 or start at t2, and
     its arcs and touch points inside it become part of its free motion."""
-    arcs, touches = list(structure.arcs), list(structure.touches)
+    arcs, touches, converted = list(structure.arcs), list(structure.touches), False
     for arc in (a for a in structure.arcs if a.kind == "singular"):
         others = [structure.arc_at(j, 0.5 * (arc.start + arc.end)) for j in (1, 2, 3) if j != arc.joint]
         if arc not in arcs or not all(o.kind == "velocity-bound" for o in others):  # not in: in a cruise already
@@ -177,7 +177,8 @@ def singular_as_cruise(structure: Structure) -> Structure | None:
         arcs = [a for a in arcs if a.joint != arc.joint or a.kind == "cruise"] + kept + \
             [Arc("cruise", arc.joint, t1, t2, 0)]
         touches = [s for s in touches if s.joint != arc.joint or not t1 <= s.time <= t2]
-    if len(arcs) == len(structure.arcs) and set(arcs) == set(structure.arcs):
+        converted = True
+    if not converted:
         return None
     return replace(structure, arcs=tuple(arcs), touches=tuple(touches), grid_times=())
 

@@ -35,11 +35,6 @@ class Tolerances:
         (:mod:`r3lib.indirect.cruise`) where, on its inner grid points, every other joint's
         switching function estimate stays below ``cruise`` times its largest magnitude over
         the motion: the other joints get a ``cruise`` arc over the same interval.
-    switch_points : read a minimum-time control that lies inside its bounds at up to this many
-        consecutive grid points, between saturated points of opposite signs, as one bang-bang
-        switch (its time the zero of the piecewise linear control).  The collocation's control
-        can pass a switch through two grid points however fine the mesh is around it (the pair
-        halves with the local spacing); the default reads only a single point as a switch.
     """
 
     state: float = 1e-5
@@ -49,7 +44,6 @@ class Tolerances:
     angle_touch: int = 3
     singular: bool = False
     cruise: float = 0.0
-    switch_points: int = 1
 
 
 BRIDGING_TOLERANCES = Tolerances(gap_points=8, gap_depth=1e-3)
@@ -111,15 +105,3 @@ def constrained_runs(values: np.ndarray, bound: float, tol: Tolerances, what: st
                 a = b = a + int(np.argmax(np.abs(values[a : b + 1])))
             out.append((a, b, side))
     return sorted(out)
-
-
-def switches_through_runs(sat: np.ndarray, lo: int, hi: int, points: int) -> np.ndarray:
-    """``sat`` with each run of 2 to ``points`` unsaturated grid points strictly inside lo..hi,
-    between saturated points of opposite signs, reduced to its first point (the switch; the
-    others take the new sign), so the structure reader reads it as one switch."""
-    sat = sat.copy()
-    for a, b in true_runs(sat[lo : hi + 1] == 0):
-        a, b = a + lo, b + lo
-        if 0 < b - a < points and a > lo and b < hi and sat[a - 1] * sat[b + 1] < 0:
-            sat[a + 1 : b + 1] = sat[b + 1]
-    return sat

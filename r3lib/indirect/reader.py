@@ -26,8 +26,7 @@ import numpy as np
 
 from ..errors import StructureError
 from .cruise import cruise_runs
-from .grid_runs import (BRIDGING_TOLERANCES, Tolerances, constrained_runs,  # noqa: F401 (the API)
-                        switches_through_runs, true_runs)
+from .grid_runs import BRIDGING_TOLERANCES, Tolerances, constrained_runs, true_runs  # noqa: F401 (the API)
 from .structure import TOUCH_KINDS, Arc, Structure, Touch
 
 
@@ -46,7 +45,7 @@ def _control_segments(t, u, umax, lo, hi, t_end, tol: Tolerances, joint: int, ob
     if objective == "time":
         if tol.singular:
             return _singular_segments(t, _bang_through_touches(sat, touches), lo, hi, t_end, joint, len(t) - 1)
-        return _bang_segments(t, switches_through_runs(sat, lo, hi, tol.switch_points), lo, hi, t_end, joint)
+        return _bang_segments(t, sat, lo, hi, t_end, joint)
     return _saturation_segments(t, sat, lo, hi, t_end, joint)
 
 
