@@ -34,7 +34,7 @@ import numpy as np
 
 from r3lib.collocation import CollocationSolution, solve_collocation
 from r3lib.errors import ConvergenceError
-from r3lib.hybrid import solve
+from r3lib.hybrid import singular_attempts, solve
 from r3lib.indirect.regularization import regularized
 from r3lib.model import Q_MAX
 from r3lib.problem import Problem
@@ -83,7 +83,7 @@ def classify(certified: bool, reason: str | None) -> str:
     if certified:
         return "certified"
     attempts = (reason or "").split("; ")
-    singular = [a for a in attempts if "singular arcs" in a.split(":")[0]]
+    singular = singular_attempts(attempts)
     plain_singular = [a for a in singular if "bridging" not in a.split(":")[0]]  # the default reader's
     if singular:
         last = (plain_singular or singular)[-1]

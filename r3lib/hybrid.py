@@ -121,52 +121,6 @@ def hybrid(problem: Problem, grids=PAPER_GRIDS, nodes: int = 15, tolerances: Tol
     return out
 
 
-@dataclass
-class ManeuverOutcome:
-    """What the hybrid method made of one maneuver: the 81-point collocation tf, the structure it
-    read (None if refused), the hybrid result (None if refused) and, if refused, the message."""
-
-    name: str
-    collocation_tf: float
-    structure: Structure | None
-    result: HybridResult | None
-    refusal: str | None
-
-    def row(self) -> tuple[str, str, str, str]:
-        """(maneuver, collocation tf, structure, outcome) as text, for a table."""
-        tf = f"{self.collocation_tf:.5f}"
-        if self.structure is None:
-            return self.name, tf, "refused", without_failure_details(self.refusal)
-        if self.result is None:
-            return self.name, tf, f"{self.structure.ns} points, shooting refused", without_failure_details(self.refusal)
-        events = ", ".join(f"{e.kind[:2]}{e.joint}" for e in self.structure.events)
-        r, gap = self.result, self.result.cross_check_gap()
-        cross = "no cross-check (not square)" if gap is None else f"cross-check gap < 1e-9: {gap < 1e-9}"
-        return (self.name, tf, f"{self.structure.ns} points: {events}",
-                f"shooting tf = {r.tf:.8f}, verified: {r.shooting.verification['passed']}, {cross}")
-
-
-def survey(cases: dict[str, Problem]) -> list[ManeuverOutcome]:
-    """The hybrid method (sec. 3.4) on several maneuvers: collocation 7 -> 81, the structure read off
-    the last grid, multiple shooting; a StructureError of the reader or of the shooting is kept as
-    the maneuver's outcome instead of stopping the survey."""
-    outcomes = []
-    for name, problem in cases.items():
-        sols = refine(problem)
-        try:
-            structure = read_structure(sols[-1])
-        except StructureError as err:
-            outcomes.append(ManeuverOutcome(name, sols[-1].tf, None, None, str(err)))
-            continue
-        try:
-            result = hybrid(problem, collocation=sols, estimated=structure)
-        except StructureError as err:
-            outcomes.append(ManeuverOutcome(name, sols[-1].tf, structure, None, str(err)))
-            continue
-        outcomes.append(ManeuverOutcome(name, sols[-1].tf, structure, result, None))
-    return outcomes
-
-
 # --------------------------------------------------------------------------
 # Any maneuver: a certified result, or the best uncertified one with the reason
 # --------------------------------------------------------------------------
@@ -265,7 +219,7 @@ class Outcome:
         if self.certified:
             return None
         arc = [a for a in self.attempts if a.startswith(NOT_SHRINKING)]
-        singular = [a for a in self.attempts if "singular arcs" in a.split(":")[0]]
+        singular = singular_attempts(self.attempts)
         return "; ".join(arc[:1] + singular[:1]) or (self.attempts[-1] if self.attempts else "")
 
     @property
@@ -340,6 +294,11 @@ def _trajectory_dict(t, x, u) -> dict:
 NOT_SHRINKING = "a control lies inside its bounds"  # how the attempt that stops the refinement begins
 
 INTERIOR = "lies between its bounds"  # the reader's phrase for a control inside its bounds at consecutive points
+
+
+def singular_attempts(attempts: list[str]) -> list[str]:
+    """The attempts (of :attr:`Outcome.attempts`) made under a reader with singular arcs."""
+    return [a for a in attempts if "singular arcs" in a.split(":")[0]]
 
 
 def _not_shrinking(spans: list) -> bool:

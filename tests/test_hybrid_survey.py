@@ -1,7 +1,7 @@
-"""Tests of r3lib.hybrid.survey: the hybrid method on several maneuvers, refusals kept as outcomes."""
+"""Tests of r3lib.studies.survey (the hybrid method on several maneuvers, refusals kept as outcomes) and of hybrid.Outcome's short reason."""
 import pytest
 
-from r3lib.hybrid import survey
+from r3lib.studies.survey import survey
 from r3lib.indirect import without_failure_details
 from r3lib.problem import Problem
 
@@ -58,3 +58,11 @@ def test_the_obstacle_of_an_uncertified_outcome_is_the_arc_finding_and_the_first
     outcome = Outcome(None, [], None, attempts)
     assert outcome.obstacle == f"{attempts[1]}; {attempts[2]}"
     assert Outcome(None, [], None, attempts[:1]).obstacle == attempts[0]
+
+
+def test_singular_attempts_are_those_of_a_reader_with_singular_arcs_not_those_that_mention_them():
+    from r3lib.hybrid import singular_attempts
+
+    attempts = ["81 points: a singular arc or a cluster of switches the grid does not resolve (singular arcs)",
+                "120 points (singular arcs): refused", "120 points (cruises, singular arcs): refused too"]
+    assert singular_attempts(attempts) == attempts[1:]
