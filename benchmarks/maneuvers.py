@@ -11,7 +11,8 @@ whether the certified tf is within a uniform collocation's error estimate (tf on
 its change from 81 points), and within that of a collocation whose grid holds the certified
 switching times (tf on 321 such points, and its change from 161), warm-started from the certified
 motion (on cruises, where IPOPT does not converge there, with the controls made unique by
-tf + 1e-6 int sum u^2).
+tf + 1e-6 int sum u^2), and within that of an independent transcription on such a mesh, Radau IIA
+with its bounds at every collocation point (tf on 80 elements, and its change from 40).
 
 Where minimum time is not certified, the outcome also holds the regularized problem (epsilon =
 1e-3, :data:`r3lib.hybrid.REGULARIZATION_EPSILON`); the report counts how many of those are
@@ -32,10 +33,10 @@ from pathlib import Path
 
 import numpy as np
 
-from r3lib.collocation import CollocationSolution, solve_collocation
+from r3lib.collocation import solve_collocation
+from r3lib.collocation.aligned import AlignedCheck, aligned_check
 from r3lib.errors import ConvergenceError
 from r3lib.hybrid import singular_attempts, solve
-from r3lib.indirect.regularization import regularized
 from r3lib.model import Q_MAX
 from r3lib.problem import Problem
 
@@ -137,66 +138,28 @@ def with_uniform_error(row: dict) -> dict:
     return {**row, "uniform_tf": tf, "uniform_error": error}
 
 
-ALIGNED_GRIDS = (161, 321)
-"""Grids of the second collocation check of a certified minimum time: uniform, with the certified
-switching times added as grid points, warm-started from the certified motion."""
+CHECK_KEYS = {"hermite-simpson": "aligned", "radau": "radau"}
+"""The row keys' prefix of each event-aligned check (:mod:`r3lib.collocation.aligned`)."""
 
-
-ALIGNED_EPSILON = 1e-6
-"""Where IPOPT does not converge on the aligned grids (on cruises the free joints' controls are not
-unique, and IPOPT wanders among them to its iteration limit), the check solves tf + epsilon int
-sum u^2 instead.  Its tf lies above t_min by at most epsilon times the energy of the certified
-motion (its objective is at most the certified motion's), which the check allows on that side."""
-
-
-def aligned_grid(points: int, events: np.ndarray) -> np.ndarray:
-    """``points`` uniform normalized grid points with the normalized ``events`` added, each
-    replacing the uniform points closer to it than a quarter of their spacing."""
-    base = np.linspace(0.0, 1.0, points)
-    far = np.all(np.abs(base[:, None] - events[None, :]) > 0.25 / (points - 1), axis=1)
-    far[[0, -1]] = True
-    return np.union1d(base[far], events[(events > 0) & (events < 1)])
-
-
-def as_guess(problem: Problem, shooting) -> CollocationSolution:
-    """The certified motion as a collocation solution to warm-start from (its dense output; only
-    what the warm start reads: times, states, controls, tf)."""
-    t, keep = np.unique(shooting.t, return_index=True)
-    x = np.column_stack([np.asarray(shooting.x)[keep, :6], np.zeros(len(t))])
-    return CollocationSolution(problem, t, x, np.asarray(shooting.u)[keep], float(shooting.tf), float(shooting.tf),
-                               (t[1:] + t[:-1]) / 2, np.zeros_like(x), np.zeros((len(t) - 1, 7)), {}, None)
-
-
-def aligned_error(problem: Problem) -> dict:
-    """tf of the collocation on :data:`ALIGNED_GRIDS` with the certified switching times as grid
-    points, each warm-started from the certified motion (solved again: ``solve`` is
-    deterministic), and the change between them; or the error where IPOPT failed.  Pre-asymptotic
-    convergence makes the uniform estimate unreliable: it can miss the error of the finer grid by
-    a factor of ten (maneuver 19 of seed 1: tf on 81, 161, 321 aligned points 1.5e-5, 1.7e-5,
-    1.5e-6 s above the certified one)."""
-    shooting = solve(problem, regularize=False).result.shooting
-    events = np.array(shooting.switching_times) / shooting.tf
+def aligned_fields(problem: Problem, shooting, method: str) -> dict:
+    """The event-aligned check ``method`` as row fields (prefixed :data:`CHECK_KEYS`), or its failure."""
+    key = CHECK_KEYS[method]
     try:
-        tfs = [float(solve_collocation(problem, aligned_grid(n, events), guess=as_guess(problem, shooting)).tf)
-               for n in ALIGNED_GRIDS]
-        return {"aligned_tf": tfs[-1], "aligned_error": abs(tfs[-1] - tfs[0])}
+        c = aligned_check(problem, shooting, method)
     except ConvergenceError as err:
-        failure = str(err)
-    try:  # the same with a second criterion that makes the controls unique (cruises)
-        reg = regularized(problem, ALIGNED_EPSILON)
-        tfs = [float(solve_collocation(reg, aligned_grid(n, events), guess=as_guess(reg, shooting)).tf)
-               for n in ALIGNED_GRIDS]
-    except ConvergenceError as err:
-        return {"aligned_failure": f"{failure}; regularized: {err}"}
-    return {"aligned_tf": tfs[-1], "aligned_error": abs(tfs[-1] - tfs[0]), "aligned_failure_plain": failure,
-            "aligned_bias": ALIGNED_EPSILON * shooting.integrals["energy"]}
+        return {f"{key}_failure": str(err)}
+    fields = {f"{key}_tf": c.tf, f"{key}_error": c.estimate}
+    return fields if c.failure is None else {**fields, f"{key}_failure_plain": c.failure, f"{key}_bias": c.bias}
 
 
-def with_aligned_error(row: dict) -> dict:
-    """The row of a certified minimum time with the event-aligned check (computed once)."""
-    if row["objective"] != "time" or not row["certified"] or "aligned_tf" in row or "aligned_failure" in row:
+def with_aligned_errors(row: dict) -> dict:
+    """The row of a certified minimum time with both event-aligned checks (each computed once)."""
+    missing = [m for m, key in CHECK_KEYS.items() if f"{key}_tf" not in row and f"{key}_failure" not in row]
+    if row["objective"] != "time" or not row["certified"] or not missing:
         return row
-    return {**row, **aligned_error(Problem(row["q0"], row["qf"], load=row["load"], umax=row["umax"]))}
+    problem = Problem(row["q0"], row["qf"], load=row["load"], umax=row["umax"])
+    shooting = solve(problem, regularize=False).result.shooting
+    return {**row, **{k: v for m in missing for k, v in aligned_fields(problem, shooting, m).items()}}
 
 
 def _key(row: dict) -> tuple[str, str]:
@@ -235,7 +198,7 @@ def main() -> None:
                 done[(key, objective)] = row
                 print(f"{k:3d} {objective:6s} {row['class']:40s} {row['seconds']:6.1f} s", flush=True)
             rows.append(done[(key, objective)])
-    checked = [with_aligned_error(with_uniform_error(r)) for r in rows]
+    checked = [with_aligned_errors(with_uniform_error(r)) for r in rows]
     if checked != rows:  # keep the estimates: rewrite the file with them (atomically)
         done.update({_key(r): r for r in checked})
         tmp = path.with_suffix(".tmp")
@@ -262,22 +225,29 @@ def report(rows: list[dict]) -> None:
             ratio = max(abs(r["uniform_tf"] - r["tf"]) / r["uniform_error"] for r in judged)
             print(f"certified tf within the uniform collocation's error estimate |tf_161 - tf_81| of tf_161: "
                   f"{within} of {len(judged)} (largest gap / estimate {ratio:.2f})")
-        aligned = [r for r in mine if r["certified"] and "aligned_tf" in r]
-        if aligned:
-            ratios = [aligned_ratio(r) for r in aligned]
-            print(f"certified tf within the event-aligned collocation's estimate |tf_321 - tf_161| of tf_321: "
-                  f"{sum(v <= 1 for v in ratios)} of {len(aligned)} (largest gap / estimate {max(ratios):.2f}; "
-                  f"{sum('aligned_bias' in r for r in aligned)} of them regularized, IPOPT failed on "
-                  f"{sum('aligned_failure' in r for r in mine)})")
+        for key, what in (("aligned", "event-aligned Hermite-Simpson collocation's estimate |tf_321 - tf_161| of tf_321"),
+                          ("radau", "event-aligned Radau IIA collocation's estimate |tf_80 - tf_40| of tf_80")):
+            aligned_report(mine, key, what)
         regularized_report([r for r in mine if not r["certified"] and "regularized_certified" in r])
 
 
-def aligned_ratio(row: dict) -> float:
-    """The gap of the certified tf to the aligned collocation's over its estimate (the
-    regularized check's bias allowed above the certified tf)."""
-    gap = row["aligned_tf"] - row["tf"]
-    return abs(gap) / row["aligned_error"] if gap <= 0 else max(gap - row.get("aligned_bias", 0.0), 0.0) / \
-        row["aligned_error"]
+def aligned_report(rows: list[dict], key: str, what: str) -> None:
+    """How many certified tf lie within the event-aligned check ``key``'s estimate; for Radau also
+    within 8 significant digits where the estimate is smaller (:meth:`AlignedCheck.agrees`)."""
+    aligned = [r for r in rows if r["certified"] and f"{key}_tf" in r]
+    if not aligned:
+        return
+    ratios = [as_check(r, key).ratio() for r in aligned]
+    floor = f"; within the estimate or 8 significant digits: {sum(as_check(r, key).agrees() for r in aligned)}" \
+        if key == "radau" else ""
+    print(f"certified tf within the {what}: {sum(v <= 1 for v in ratios)} of {len(aligned)} (largest gap / estimate "
+          f"{max(ratios):.2f}; {sum(f'{key}_bias' in r for r in aligned)} of them regularized, IPOPT failed on "
+          f"{sum(f'{key}_failure' in r for r in rows)}{floor})")
+
+
+def as_check(row: dict, key: str) -> AlignedCheck:
+    """The aligned check ``key`` of a row."""
+    return AlignedCheck(key, row["tf"], row[f"{key}_tf"], row[f"{key}_error"], row.get(f"{key}_bias", 0.0))
 
 
 def regularized_report(rows: list[dict]) -> None:

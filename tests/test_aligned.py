@@ -1,0 +1,44 @@
+"""r3lib.collocation.aligned: direct collocation on meshes holding a certified motion's switching times."""
+import numpy as np
+import pytest
+
+from r3lib.collocation.aligned import AlignedCheck, aligned_check, aligned_grid
+from r3lib.hybrid import hybrid
+from r3lib.problem import Problem
+
+
+def test_the_aligned_grid_holds_the_events_and_no_point_crowds_them():
+    events = np.array([0.0, 0.1234, 0.5, 0.9, 1.0])
+    grid = aligned_grid(11, events)
+    assert grid[0] == 0.0 and grid[-1] == 1.0 and np.all(np.diff(grid) > 0)
+    assert set(events) <= set(grid)
+    others = np.setdiff1d(grid, events)
+    assert np.all(np.abs(others[:, None] - events[None, :]) > 0.25 / 10)
+    assert 0.1 not in grid and 0.2 in grid  # 0.1 lies within a quarter spacing of 0.1234
+
+
+def test_the_ratio_allows_the_regularized_bias_above_and_nothing_below():
+    below = AlignedCheck("radau", 1.0, 1.0 - 2e-9, 1e-9)
+    assert below.ratio() == pytest.approx(2.0) and below.ratio(floor=4e-9) == pytest.approx(0.5)
+    above = AlignedCheck("radau", 1.0, 1.0 + 3e-9, 1e-9, bias=2.5e-9)
+    assert above.ratio() == pytest.approx(0.5)
+    assert AlignedCheck("radau", 1.0, 1.0 + 3e-9, 1e-9).ratio() == pytest.approx(3.0)
+
+
+def test_an_unknown_method_is_refused():
+    with pytest.raises(ValueError, match="method must be one of"):
+        aligned_check(Problem.paper(), None, "trapezoid")
+
+
+def test_radau_on_the_aligned_meshes_agrees_with_the_papers_certified_minimum_time():
+    shooting = hybrid(Problem.paper()).shooting
+    check = aligned_check(Problem.paper(), shooting, "radau")
+    assert check.failure is None and check.bias == 0.0
+    assert abs(check.tf - shooting.tf) < 5e-9 * shooting.tf  # 8 digits of 0.4951890358, an independent transcription
+    assert check.agrees()
+
+
+def test_agreement_is_the_estimate_or_eight_significant_digits():
+    assert AlignedCheck("radau", 0.5, 0.5 - 2e-9, 1e-10).agrees()  # within 8 digits, estimate below them
+    assert not AlignedCheck("radau", 0.5, 0.5 - 4e-9, 1e-10).agrees()
+    assert AlignedCheck("radau", 0.5, 0.5 - 4e-8, 5e-8).agrees()  # within the estimate
