@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from r3lib.collocation.aligned import AlignedCheck, aligned_check, aligned_grid
-from r3lib.hybrid import hybrid
+from r3lib.hybrid import CROSS_CHECK_TOL, hybrid
 from r3lib.problem import Problem
 
 
@@ -34,11 +34,22 @@ def test_radau_on_the_aligned_meshes_agrees_with_the_papers_certified_minimum_ti
     shooting = hybrid(Problem.paper()).shooting
     check = aligned_check(Problem.paper(), shooting, "radau")
     assert check.failure is None and check.bias == 0.0
-    assert abs(check.tf - shooting.tf) < 5e-9 * shooting.tf  # 8 digits of 0.4951890358, an independent transcription
-    assert check.agrees()
+    assert check.agrees() and check.ratio() <= 1.0  # within its estimate
+    assert abs(check.tf - shooting.tf) < CROSS_CHECK_TOL  # and within the certified tf's stated accuracy
 
 
 def test_agreement_is_the_estimate_or_eight_significant_digits():
     assert AlignedCheck("radau", 0.5, 0.5 - 2e-9, 1e-10).agrees()  # within 8 digits, estimate below them
     assert not AlignedCheck("radau", 0.5, 0.5 - 4e-9, 1e-10).agrees()
     assert AlignedCheck("radau", 0.5, 0.5 - 4e-8, 5e-8).agrees()  # within the estimate
+
+
+def test_the_arc_mesh_holds_the_events_with_at_least_four_elements_on_every_arc():
+    from r3lib.collocation.aligned import arc_mesh
+
+    events = np.array([0.02, 0.5, 0.97])
+    tau = arc_mesh(40, events)
+    assert tau[0] == 0.0 and tau[-1] == 1.0 and np.all(np.diff(tau) > 0) and set(events) <= set(tau)
+    ends = np.array([0.0, *events, 1.0])
+    per_arc = [np.sum((tau > a + 1e-12) & (tau < b - 1e-12)) + 1 for a, b in zip(ends[:-1], ends[1:])]
+    assert per_arc == [4, 19, 19, 4]

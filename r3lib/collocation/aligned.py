@@ -32,7 +32,14 @@ from .dircol import CollocationSolution, solve_collocation
 from .radau import RadauMesh, solve_radau
 
 METHODS = {"radau": (40, 80), "hermite-simpson": (161, 321)}
-"""The checks' methods and their two meshes: Radau IIA elements (3 points each), Hermite-Simpson points."""
+"""The checks' methods and their two meshes: Radau IIA elements (3 points each; the finer mesh
+bisects every element of the coarser), Hermite-Simpson points."""
+
+LEAST_ELEMENTS = 4
+"""Radau elements at least on every arc between two events of the coarser mesh: a short bang arc
+at the start of a long cruise otherwise gets one or two elements on 40, and the change from 40 to
+80 elements is no estimate (maneuver 32 of seed 1, on uniform elements plus the events: 40, 80,
+160 elements give tf - t_min = -9.9e-8, -9.0e-8, +1.4e-10 s)."""
 
 DIGITS_FLOOR = 5e-9
 """Relative gap below which a check agrees whatever its estimate: 8 significant digits, the
@@ -76,6 +83,14 @@ def aligned_grid(points: int, events: np.ndarray) -> np.ndarray:
     return np.union1d(base[far], events[(events > 0) & (events < 1)])
 
 
+def arc_mesh(elements: int, events: np.ndarray, least: int = LEAST_ELEMENTS) -> np.ndarray:
+    """Normalized element boundaries with the normalized ``events`` among them: every arc between
+    two events split into equal elements, about ``elements`` in all and at least ``least`` per arc."""
+    ends = np.union1d([0.0, 1.0], events[(events > 0) & (events < 1)])
+    return np.concatenate([np.linspace(a, b, max(least, round(elements * (b - a))) + 1)[:-1]
+                           for a, b in zip(ends[:-1], ends[1:])] + [[1.0]])
+
+
 def as_guess(problem: Problem, shooting) -> CollocationSolution:
     """The certified motion as a collocation solution to warm-start from (its dense output; only
     what the warm start reads: times, states, controls, tf)."""
@@ -89,8 +104,8 @@ def aligned_tfs(problem: Problem, shooting, method: str) -> list[float]:
     """tf of ``method`` on its two meshes of :data:`METHODS` holding the certified switching times."""
     events, guess = np.array(shooting.switching_times) / shooting.tf, as_guess(problem, shooting)
     if method == "radau":
-        return [float(solve_radau(problem, RadauMesh(aligned_grid(n + 1, events)), guess=guess).tf)
-                for n in METHODS[method]]
+        coarse = RadauMesh(arc_mesh(METHODS[method][0], events))
+        return [float(solve_radau(problem, mesh, guess=guess).tf) for mesh in (coarse, coarse.bisected())]
     return [float(solve_collocation(problem, aligned_grid(n, events), guess=guess).tf) for n in METHODS[method]]
 
 
