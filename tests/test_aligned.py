@@ -30,9 +30,16 @@ def test_an_unknown_method_is_refused():
         aligned_check(Problem.paper(), None, "trapezoid")
 
 
-def test_radau_on_the_aligned_meshes_agrees_with_the_papers_certified_minimum_time():
-    shooting = hybrid(Problem.paper()).shooting
-    check = aligned_check(Problem.paper(), shooting, "radau")
+@pytest.fixture(scope="module")
+def paper():
+    """The paper's certified minimum time and its Radau check."""
+    result = hybrid(Problem.paper())
+    return result, aligned_check(Problem.paper(), result.shooting, "radau")
+
+
+def test_radau_on_the_aligned_meshes_agrees_with_the_papers_certified_minimum_time(paper):
+    result, check = paper
+    shooting = result.shooting
     assert check.failure is None and check.bias == 0.0
     assert check.agrees() and check.ratio() <= 1.0  # within its estimate
     assert abs(check.tf - shooting.tf) < CROSS_CHECK_TOL  # and within the certified tf's stated accuracy
@@ -53,3 +60,26 @@ def test_the_arc_mesh_holds_the_events_with_at_least_four_elements_on_every_arc(
     ends = np.array([0.0, *events, 1.0])
     per_arc = [np.sum((tau > a + 1e-12) & (tau < b - 1e-12)) + 1 for a, b in zip(ends[:-1], ends[1:])]
     assert per_arc == [4, 19, 19, 4]
+
+
+def test_midpoint_excess_reads_the_cubic_between_the_grid_points(paper):
+    from r3lib.collocation.diagnostics import midpoint_excess
+
+    sol = paper[0].collocation[-1]
+    excess = midpoint_excess(sol)
+    mid = sol.state(sol.t_mid)[:, 3:6]
+    assert excess.shape == (3,) and np.allclose(excess, (np.abs(mid) - np.array(sol.problem.qd_max)).max(axis=0))
+    assert excess[1] > -1e-3  # joint 2 rides its bound for most of the motion: its midpoints come close to it
+
+
+def test_the_between_points_figure_draws_both_collocations_and_the_certified_motion(paper):
+    from r3lib.plots.cruise import between_points_figure
+
+    result, check = paper
+    sh = result.shooting
+    fig = between_points_figure(result.collocation[-1], check.solution, sh.t, np.asarray(sh.x), np.asarray(sh.u), 1,
+                                (0.1, 0.3))
+    gids = {line.get_gid() for ax in fig.axes for line in ax.lines}
+    assert gids == {"hermite-simpson", "radau", "certified", "bound"}
+    (bound,) = [line for line in fig.axes[0].lines if line.get_gid() == "bound"]
+    assert bound.get_ydata()[0] == -1.5  # joint 2 rides its lower bound on [0.1, 0.3] s

@@ -22,7 +22,7 @@ at most the certified motion's), which the check allows on that side (``bias``).
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -63,6 +63,7 @@ class AlignedCheck:
     estimate: float
     bias: float = 0.0
     failure: str | None = None
+    solution: object = field(default=None, compare=False, repr=False)  # the finer mesh's solution
 
     def ratio(self, floor: float = 0.0) -> float:
         """The gap to the certified tf over the estimate (raised to ``floor``): at most 1 where they agree."""
@@ -100,13 +101,18 @@ def as_guess(problem: Problem, shooting) -> CollocationSolution:
                                (t[1:] + t[:-1]) / 2, np.zeros_like(x), np.zeros((len(t) - 1, 7)), {}, None)
 
 
-def aligned_tfs(problem: Problem, shooting, method: str) -> list[float]:
-    """tf of ``method`` on its two meshes of :data:`METHODS` holding the certified switching times."""
+def aligned_solutions(problem: Problem, shooting, method: str) -> list:
+    """``method``'s solutions on its two meshes of :data:`METHODS` holding the certified switching times."""
     events, guess = np.array(shooting.switching_times) / shooting.tf, as_guess(problem, shooting)
     if method == "radau":
         coarse = RadauMesh(arc_mesh(METHODS[method][0], events))
-        return [float(solve_radau(problem, mesh, guess=guess).tf) for mesh in (coarse, coarse.bisected())]
-    return [float(solve_collocation(problem, aligned_grid(n, events), guess=guess).tf) for n in METHODS[method]]
+        return [solve_radau(problem, mesh, guess=guess) for mesh in (coarse, coarse.bisected())]
+    return [solve_collocation(problem, aligned_grid(n, events), guess=guess) for n in METHODS[method]]
+
+
+def _check(method: str, shooting, solutions: list, **fallback) -> AlignedCheck:
+    coarse, fine = (float(s.tf) for s in solutions)
+    return AlignedCheck(method, float(shooting.tf), fine, abs(fine - coarse), solution=solutions[-1], **fallback)
 
 
 def aligned_check(problem: Problem, shooting, method: str = "radau") -> AlignedCheck:
@@ -115,13 +121,11 @@ def aligned_check(problem: Problem, shooting, method: str = "radau") -> AlignedC
     if method not in METHODS:
         raise ValueError(f"method must be one of {sorted(METHODS)}, got {method!r}")
     try:
-        coarse, fine = aligned_tfs(problem, shooting, method)
-        return AlignedCheck(method, float(shooting.tf), fine, abs(fine - coarse))
+        return _check(method, shooting, aligned_solutions(problem, shooting, method))
     except ConvergenceError as err:
         failure = str(err)
     try:
-        coarse, fine = aligned_tfs(problem.with_(objective="regularized", epsilon=EPSILON), shooting, method)
+        solutions = aligned_solutions(problem.with_(objective="regularized", epsilon=EPSILON), shooting, method)
     except ConvergenceError as err:
         raise ConvergenceError(f"{failure}; regularized: {err}") from err
-    return AlignedCheck(method, float(shooting.tf), fine, abs(fine - coarse), EPSILON * shooting.integrals["energy"],
-                        failure)
+    return _check(method, shooting, solutions, bias=EPSILON * shooting.integrals["energy"], failure=failure)

@@ -43,6 +43,18 @@ def control_oscillation(sol: CollocationSolution, tol: float = 1e-5) -> list[dic
     return rows
 
 
+def midpoint_excess(sol: CollocationSolution) -> np.ndarray:
+    """(3,) the largest |qd_i| - qd_i,max (eq. 11) of the Hermite cubic at the interval midpoints.
+
+    Remark 4: the bounds hold at the grid points only; where the controls oscillate on a
+    velocity-bounded arc, the cubic between the points passes beyond the bound (positive values).
+    """
+    if sol.problem.qd_max is None:
+        return np.full(NQ, -np.inf)
+    mid = sol.state(np.asarray(sol.t_mid))[:, NQ : 2 * NQ]
+    return np.max(np.abs(mid) - np.asarray(sol.problem.qd_max), axis=0)
+
+
 def dense_block_nonzeros(n: int, n_fixed: int = 13, nx: int = NX, nu: int = NU) -> int:
     """Nonzeros if every entry of each interval's nx x (2 (nx+nu) + 1) Jacobian block counted,
     minus the columns of fixed boundary values (for comparing NZJAC with Table 1)."""

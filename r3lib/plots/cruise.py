@@ -43,3 +43,41 @@ def cruise_figure(colloc_t: np.ndarray, colloc_x: np.ndarray, colloc_u: np.ndarr
         bottom.set_xlabel("t [s]")
     axes[0, 0].legend(loc="lower left", fontsize=8)
     return fig
+
+
+def between_points_figure(hermite_simpson, radau, t: np.ndarray, x: np.ndarray, u: np.ndarray, joint: int,
+                          window: tuple[float, float]) -> Figure:
+    """qd_j and u_j of a riding joint j (0-based) on ``window`` of a cruise, between the grid points.
+
+    ``hermite_simpson``: a DIRCOL solution (its cubic states, dots at its grid points); ``radau``: a
+    Radau IIA solution (its state polynomials, dots at its collocation points); ``t``, ``x``, ``u``:
+    the certified motion.  Remark 4 of the paper in one picture: the bound holds at the grid points
+    only, and where the controls alternate the cubic passes beyond it.  Lines carry a ``gid``
+    (``"hermite-simpson"``, ``"radau"``, ``"certified"``, ``"bound"``)."""
+    fig = Figure(figsize=(10, 3.8), layout="constrained")
+    top, bottom = fig.subplots(1, 2, sharex=True)
+    a, b = window
+    dense = np.linspace(a, b, 800)
+    hs = (hermite_simpson.t >= a) & (hermite_simpson.t <= b)
+    bound = hermite_simpson.problem.qd_max[joint]
+    top.axhline(np.sign(hermite_simpson.x[hs, 3 + joint].mean()) * bound, color="0.6", lw=0.8, ls="--",
+                gid="bound", label="bound")
+    top.plot(dense, hermite_simpson.state(dense)[:, 3 + joint], "-", lw=0.9, color="tab:orange", gid="hermite-simpson",
+             label="Hermite-Simpson (cubic)")
+    top.plot(hermite_simpson.t[hs], hermite_simpson.x[hs, 3 + joint], ".", ms=5, color="tab:orange",
+             gid="hermite-simpson")
+    top.plot(dense, radau.state(dense)[:, 3 + joint], "-", lw=0.9, color="tab:blue", gid="radau", label="Radau IIA")
+    keep = (t >= a) & (t <= b)
+    top.plot(t[keep], x[keep, 3 + joint], "-", lw=1.6, color="k", alpha=0.6, gid="certified", label="certified")
+    top.set_title(rf"$\dot q_{joint + 1}$ [rad/s]")
+    bottom.plot(hermite_simpson.t[hs], hermite_simpson.u[hs, joint], ".-", ms=5, lw=0.8,
+                color="tab:orange", gid="hermite-simpson")
+    radau_u_t = radau.t[1:]
+    keep_u = (radau_u_t >= a) & (radau_u_t <= b)
+    bottom.plot(radau_u_t[keep_u], radau.u[keep_u, joint], ".", ms=5, color="tab:blue", gid="radau")
+    bottom.plot(t[keep], u[keep, joint], "-", lw=1.6, color="k", alpha=0.6, gid="certified")
+    bottom.set_title(f"$u_{joint + 1}$ [V]")
+    for ax in (top, bottom):
+        ax.set_xlabel("t [s]")
+    fig.legend(*top.get_legend_handles_labels(), loc="outside lower center", ncols=4, fontsize=8)
+    return fig
