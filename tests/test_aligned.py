@@ -83,3 +83,11 @@ def test_the_between_points_figure_draws_both_collocations_and_the_certified_mot
     assert gids == {"hermite-simpson", "radau", "certified", "bound"}
     (bound,) = [line for line in fig.axes[0].lines if line.get_gid() == "bound"]
     assert bound.get_ydata()[0] == -1.5  # joint 2 rides its lower bound on [0.1, 0.3] s
+
+
+def test_events_that_differ_by_round_off_are_one():
+    from r3lib.collocation.aligned import arc_mesh, distinct_events
+
+    events = np.array([0.3621, 0.3621 + 6e-15, 0.7, 1.0])
+    assert list(distinct_events(events)) == [0.3621, 0.7]
+    assert np.diff(arc_mesh(40, events)).min() > 1e-3 and np.diff(aligned_grid(41, events)).min() > 1e-3

@@ -75,19 +75,33 @@ class AlignedCheck:
         return self.ratio(floor=DIGITS_FLOOR * self.certified_tf) <= 1.0
 
 
+SAME_EVENT = 1e-9
+"""Normalized events closer than this are one (two arcs' ends computed from the same junction can
+differ by round-off, and an element of length 1e-15 spoils the collocation next to it)."""
+
+
+def distinct_events(events: np.ndarray) -> np.ndarray:
+    """The normalized ``events`` inside (0, 1), sorted, each closer than :data:`SAME_EVENT` to the
+    previous one dropped."""
+    inner = np.sort(np.asarray(events, float)[(np.asarray(events) > SAME_EVENT) & (np.asarray(events) < 1 - SAME_EVENT)])
+    keep = np.ones(len(inner), bool)
+    keep[1:] = np.diff(inner) >= SAME_EVENT
+    return inner[keep]
+
+
 def aligned_grid(points: int, events: np.ndarray) -> np.ndarray:
     """``points`` uniform normalized grid points with the normalized ``events`` added, each
     replacing the uniform points closer to it than a quarter of their spacing."""
-    base = np.linspace(0.0, 1.0, points)
+    base, events = np.linspace(0.0, 1.0, points), distinct_events(events)
     far = np.all(np.abs(base[:, None] - events[None, :]) > 0.25 / (points - 1), axis=1)
     far[[0, -1]] = True
-    return np.union1d(base[far], events[(events > 0) & (events < 1)])
+    return np.union1d(base[far], events)
 
 
 def arc_mesh(elements: int, events: np.ndarray, least: int = LEAST_ELEMENTS) -> np.ndarray:
     """Normalized element boundaries with the normalized ``events`` among them: every arc between
     two events split into equal elements, about ``elements`` in all and at least ``least`` per arc."""
-    ends = np.union1d([0.0, 1.0], events[(events > 0) & (events < 1)])
+    ends = np.concatenate([[0.0], distinct_events(events), [1.0]])
     return np.concatenate([np.linspace(a, b, max(least, round(elements * (b - a))) + 1)[:-1]
                            for a, b in zip(ends[:-1], ends[1:])] + [[1.0]])
 
