@@ -18,8 +18,8 @@ Where minimum time is not certified, the outcome also holds the regularized prob
 1e-3, :data:`r3lib.hybrid.REGULARIZATION_EPSILON`); the report counts how many of those are
 certified and how wide their brackets of t_min are.
 
-Every finished maneuver is appended to ``OUT/results.jsonl`` at once; a rerun
-with the same arguments computes only the missing ones.
+Every finished maneuver is appended to ``OUT/results.jsonl`` at once, and every finished check
+written into its row; a rerun with the same arguments computes only the missing ones.
 
 Run: ``.venv/bin/python benchmarks/maneuvers.py [--count 60] [--seed 1] [--out benchmarks/out/maneuvers]``.
 """
@@ -198,12 +198,14 @@ def main() -> None:
                 done[(key, objective)] = row
                 print(f"{k:3d} {objective:6s} {row['class']:40s} {row['seconds']:6.1f} s", flush=True)
             rows.append(done[(key, objective)])
-    checked = [with_aligned_errors(with_uniform_error(r)) for r in rows]
-    if checked != rows:  # keep the estimates: rewrite the file with them (atomically)
-        done.update({_key(r): r for r in checked})
-        tmp = path.with_suffix(".tmp")
-        tmp.write_text("".join(json.dumps(r) + "\n" for r in done.values()))
-        tmp.replace(path)
+    checked = []
+    for row in rows:
+        checked.append(with_aligned_errors(with_uniform_error(row)))
+        if checked[-1] != row:  # keep each check at once: rewrite the file with it (atomically)
+            done[_key(row)] = checked[-1]
+            tmp = path.with_suffix(".tmp")
+            tmp.write_text("".join(json.dumps(r) + "\n" for r in done.values()))
+            tmp.replace(path)
     report(checked)
 
 
