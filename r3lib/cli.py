@@ -13,6 +13,10 @@ line per grid to stderr, and a one-line summary to stdout; ``--json FILE``
 For the minimum power (``--objective power --method hybrid``, never certified) the JSON carries
 ``cross_check``: J3 by the independent Radau IIA collocation (``value``) and the
 ``relative_difference`` of the result's J3 to it (about 30 s more; ``--no-cross-check`` skips it).
+A certified minimum time carries ``collocation_check`` besides its adjoint-free ``cross_check``:
+tf by Radau IIA collocation on meshes holding the certified switching times, its error
+``estimate`` and whether it ``agrees`` (within the estimate or to 8 significant digits;
+:mod:`r3lib.collocation.aligned`).
 Methods are entries of :data:`METHODS`: a function ``(problem, args) -> dict``
 whose dict holds at least ``tf``, ``objective`` and ``integrals``.  A new
 method (e.g. ``hybrid``) is one more entry there.
@@ -22,6 +26,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+import time
 from collections.abc import Callable
 from pathlib import Path
 
@@ -110,7 +115,37 @@ def run_hybrid(problem: Problem, args: argparse.Namespace) -> dict:
               f"({out['cross_check']['seconds']:.1f} s)", file=sys.stderr, flush=True)
         out["summary"] += (f"; Radau cross-check {out['cross_check']['value']:.10g} "
                            f"(relative difference {out['cross_check']['relative_difference']:+.1e})")
+    if problem.objective == "time" and outcome.certified and not args.no_cross_check:
+        out["collocation_check"] = time_cross_check(problem, outcome.result.shooting)
+        out["summary"] += "; " + cross_check_words(out["collocation_check"])
     return out
+
+
+def time_cross_check(problem: Problem, shooting) -> dict:
+    """The certified minimum time checked by Radau IIA collocation on meshes holding its switching
+    times (:func:`r3lib.collocation.aligned.aligned_check`), as the JSON's ``collocation_check``
+    block (``failure`` where IPOPT did not converge)."""
+    from .collocation.aligned import aligned_check  # here only: the Radau NLP is built on first use
+
+    start = time.perf_counter()
+    try:
+        block = aligned_check(problem, shooting, "radau").as_dict()
+    except ConvergenceError as err:
+        block = {"method": "Radau IIA collocation on meshes holding the certified switching times", "failure": str(err)}
+    block["seconds"] = time.perf_counter() - start
+    print(f"cross-check: {block['method']}: " + (f"tf = {block['value']:.10f} ({block['seconds']:.1f} s)"
+          if "value" in block else block["failure"]), file=sys.stderr, flush=True)
+    return block
+
+
+def cross_check_words(block: dict) -> str:
+    """The minimum time's cross-check in the summary line."""
+    if "value" not in block:
+        return "Radau cross-check failed (IPOPT did not converge)"
+    verdict = (f"agrees within its error estimate {block['estimate']:.1e} s" if block["within_estimate"] else
+               "agrees to 8 significant digits" if block["agrees"] else
+               f"DISAGREES beyond its error estimate {block['estimate']:.1e} s")
+    return f"Radau cross-check tf = {block['value']:.10f} s {verdict}"
 
 
 METHODS: dict[str, Callable[[Problem, argparse.Namespace], dict]] = {
@@ -138,7 +173,8 @@ def build_parser() -> argparse.ArgumentParser:
     solve.add_argument("--method", choices=list(METHODS), default="collocation")
     solve.add_argument("--json", metavar="FILE", default=None, help="write the result as JSON ('-': stdout)")
     solve.add_argument("--no-cross-check", action="store_true",
-                       help="power with --method hybrid: skip the Radau collocation cross-check (about 30 s)")
+                       help="with --method hybrid: skip the Radau collocation cross-check of a certified minimum "
+                            "time (5 to 60 s) or of the minimum power (about 30 s)")
     table3 = sub.add_parser("table3", help="the paper's Table 3: the four motions, ours next to the paper's")
     table3.add_argument("--json", metavar="FILE", default=None, help="write the rows as JSON ('-': stdout)")
     add_benchmark_commands(sub)

@@ -126,3 +126,13 @@ def test_hybrid_uncertified_result_has_a_reason(capsys, monkeypatch):
     assert grids[:2] == [7, 13] and len(grids) == 2 + hybrid.REFINEMENT_ROUNDS and grids == sorted(grids)
     assert result["tf"] == pytest.approx(result["collocation"][-1]["tf"])  # the finest mesh
     assert len(result["trajectory"]["t"]) == grids[-1] and len(result["trajectory"]["u"][0]) == 3
+
+
+def test_the_summary_words_of_the_minimum_times_collocation_check():
+    from r3lib.cli import cross_check_words
+
+    block = {"value": 0.5, "estimate": 3e-8, "agrees": True, "within_estimate": True}
+    assert cross_check_words(block) == "Radau cross-check tf = 0.5000000000 s agrees within its error estimate 3.0e-08 s"
+    assert cross_check_words({**block, "within_estimate": False}).endswith("agrees to 8 significant digits")
+    assert "DISAGREES" in cross_check_words({**block, "within_estimate": False, "agrees": False})
+    assert "failed" in cross_check_words({"method": "Radau", "failure": "IPOPT: Maximum_Iterations_Exceeded"})

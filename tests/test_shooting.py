@@ -178,6 +178,11 @@ def test_cli_hybrid(tmp_path):
     assert sorted(d["shooting"]["switching_times"]) == d["shooting"]["switching_times"]
     assert d["shooting"]["hamiltonian_max_deviation"] < 1e-8
     assert len(d["structure"]) == 11 and {a["joint"] for a in d["structure"]} == {1, 2, 3}
+    check = d["collocation_check"]  # the certified tf by Radau IIA on meshes holding its switching times
+    assert check["agrees"] is True and abs(check["value"] - d["tf"]) < 1e-8 and check["estimate"] > 0
+    assert check["method"].startswith("Radau IIA") and "Radau cross-check tf = 0.49518903" in d["summary"]
+    assert main(["solve", "--method", "hybrid", "--no-cross-check", "--json", str(out)]) == 0
+    assert "collocation_check" not in json.loads(out.read_text())
 
 
 def test_same_machinery_minimum_energy():

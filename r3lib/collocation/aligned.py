@@ -47,6 +47,9 @@ precision to which the book states certified values.  Below it the Radau tf on t
 not settle under refinement (the paper's maneuver: 40, 80, 160 elements give tf - t_min = -3.5e-9,
 -2.3e-9, +6.6e-10 s), so |tf_80 - tf_40| is no estimate there."""
 
+METHOD_NAMES = {"radau": "Radau IIA (d = 3)", "hermite-simpson": "Hermite-Simpson"}
+"""The methods' names in a report."""
+
 EPSILON = 1e-6
 """Weight of the control energy in the fallback problem tf + epsilon int sum u^2 (see the module text)."""
 
@@ -73,6 +76,15 @@ class AlignedCheck:
     def agrees(self) -> bool:
         """The certified tf lies within the estimate, or within 8 significant digits (:data:`DIGITS_FLOOR`)."""
         return self.ratio(floor=DIGITS_FLOOR * self.certified_tf) <= 1.0
+
+    def as_dict(self) -> dict:
+        """The check as the ``collocation_check`` block of ``solve --method hybrid`` (JSON)."""
+        mesh = getattr(self.solution, "mesh", None)
+        where = f"{mesh.elements} elements" if mesh is not None else f"{len(self.solution.t)} points"
+        return {"method": f"{METHOD_NAMES[self.method]} collocation, {where} holding the certified switching times",
+                "value": self.tf, "estimate": self.estimate, "relative_difference": self.certified_tf / self.tf - 1.0,
+                "agrees": self.agrees(), "within_estimate": self.ratio() <= 1.0,
+                **({"regularized_bias": self.bias, "plain_failure": self.failure} if self.failure else {})}
 
 
 SAME_EVENT = 1e-9
