@@ -174,6 +174,14 @@ default and the bridging reader with such runs read as singular arcs, bang arcs 
 with :data:`SINGULAR_CONTROL_TOLERANCE`, then with the default; then the same with cruises
 (singular arcs outside them)."""
 
+MESH_EPSILON = 1e-6
+"""Where IPOPT does not converge on a refined mesh of a minimum time (it stops at its iteration
+limit with the defects at 1e-10: on an arc where minimum time hardly fixes a control it wanders
+in a flat direction), :func:`solve` solves tf + MESH_EPSILON int sum u^2 on that mesh instead,
+whose controls are unique, and reads it as the minimum time's (its tf lies above the mesh's
+minimum by at most MESH_EPSILON times its energy; maneuver 52 of ``benchmarks/maneuvers.py``:
+43 IPOPT iterations, and 929 with 1e-8)."""
+
 REGULARIZATION_EPSILON = 1e-3
 """epsilon of the regularized problem tf + epsilon int sum u^2 that :func:`solve` solves when no
 minimum-time structure is certified (:mod:`r3lib.indirect.regularization`): its certified motion
@@ -356,6 +364,25 @@ def _paper_collocations(problem: Problem, grids, attempts: list) -> list[Colloca
     return sols
 
 
+def _refined_collocation(problem: Problem, sol: CollocationSolution, where: list, attempts: list) -> CollocationSolution:
+    """The collocation on ``sol``'s mesh refined around ``where``, warm-started from ``sol``; for a
+    minimum time where IPOPT does not converge, the problem with :data:`MESH_EPSILON` on that mesh
+    (said so in ``attempts``).  Raises ConvergenceError when that fails too."""
+    grid = refined_grid(sol.t / sol.tf, np.array(where) / sol.tf)
+    try:
+        return solve_collocation(problem, grid, guess=sol)
+    except ConvergenceError as err:
+        if problem.objective != "time":
+            raise
+        try:
+            reg = solve_collocation(regularized(problem, MESH_EPSILON), grid, guess=sol)
+        except ConvergenceError as err_reg:
+            raise ConvergenceError(f"{err}; with tf + {MESH_EPSILON:g} int sum u^2: {err_reg}") from err_reg
+        attempts.append(f"refined mesh of {reg.stats.grid} points: {err}; solved as tf + {MESH_EPSILON:g} int sum "
+                        "u^2 instead (unique controls; its tf at most that times its energy above the mesh's minimum)")
+        return replace(reg, problem=problem, objective=float(reg.tf))
+
+
 def solve(problem: Problem, grids=PAPER_GRIDS, rounds: int = REFINEMENT_ROUNDS, nodes: int = 15,
           options: NewtonOptions = NewtonOptions(), regularize: bool = True) -> Outcome:
     """The hybrid method for any maneuver: collocation on ``grids``, then on each mesh the
@@ -391,8 +418,7 @@ def solve(problem: Problem, grids=PAPER_GRIDS, rounds: int = REFINEMENT_ROUNDS, 
                             "not fix tf)")
             break
         try:
-            sols.append(solve_collocation(problem, refined_grid(sol.t / sol.tf, np.array(where) / sol.tf),
-                                          guess=sol))
+            sols.append(_refined_collocation(problem, sol, where, attempts))
         except ConvergenceError as err:
             attempts.append(f"refined mesh: collocation failed: {err}")
             break

@@ -66,3 +66,25 @@ def test_singular_attempts_are_those_of_a_reader_with_singular_arcs_not_those_th
     attempts = ["81 points: a singular arc or a cluster of switches the grid does not resolve (singular arcs)",
                 "120 points (singular arcs): refused", "120 points (cruises, singular arcs): refused too"]
     assert singular_attempts(attempts) == attempts[1:]
+
+
+def test_a_refined_mesh_where_ipopt_fails_is_solved_with_a_small_energy_term(monkeypatch):
+    import r3lib.hybrid as hy
+    from r3lib.collocation import refine
+    from r3lib.errors import ConvergenceError
+
+    sol = refine(hy.Problem.paper(), (7, 13))[-1]
+    real = hy.solve_collocation
+
+    def flaky(problem, grid, guess=None, **kw):
+        if problem.objective != "regularized":
+            raise ConvergenceError("IPOPT did not converge: Maximum_Iterations_Exceeded after 3000 iterations")
+        return real(problem, grid, guess=guess, **kw)
+
+    monkeypatch.setattr(hy, "solve_collocation", flaky)
+    attempts = []
+    out = hy._refined_collocation(hy.Problem.paper(), sol, [0.2], attempts)
+    assert out.problem == hy.Problem.paper() and out.objective == out.tf and out.stats.grid > 13
+    assert len(attempts) == 1 and f"solved as tf + {hy.MESH_EPSILON:g} int sum u^2" in attempts[0]
+    with pytest.raises(ConvergenceError):  # only a minimum time gets the energy term
+        hy._refined_collocation(hy.Problem.paper("energy", tf=0.6), sol, [0.2], [])
