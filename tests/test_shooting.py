@@ -181,8 +181,19 @@ def test_cli_hybrid(tmp_path):
     check = d["collocation_check"]  # the certified tf by Radau IIA on meshes holding its switching times
     assert check["agrees"] is True and abs(check["value"] - d["tf"]) < 1e-8 and check["estimate"] > 0
     assert check["method"].startswith("Radau IIA") and "Radau cross-check tf = 0.49518903" in d["summary"]
-    assert main(["solve", "--method", "hybrid", "--no-cross-check", "--json", str(out)]) == 0
-    assert "collocation_check" not in json.loads(out.read_text())
+
+
+def test_cli_hybrid_without_the_collocation_check(tmp_path, monkeypatch, paper_result):
+    """--no-cross-check: a certified minimum time without the Radau block (the paper's result reused)."""
+    from r3lib import cli
+    from r3lib.hybrid import Outcome
+
+    monkeypatch.setattr(cli.hybrid, "solve", lambda problem, grids: Outcome(problem, paper_result.collocation,
+                                                                           paper_result, []))
+    out = tmp_path / "hybrid.json"
+    assert cli.main(["solve", "--method", "hybrid", "--no-cross-check", "--json", str(out)]) == 0
+    d = json.loads(out.read_text())
+    assert d["certified"] is True and "collocation_check" not in d and "Radau" not in d["summary"]
 
 
 def test_same_machinery_minimum_energy():
