@@ -227,29 +227,32 @@ def report(rows: list[dict]) -> None:
             ratio = max(abs(r["uniform_tf"] - r["tf"]) / r["uniform_error"] for r in judged)
             print(f"certified tf within the uniform collocation's error estimate |tf_161 - tf_81| of tf_161: "
                   f"{within} of {len(judged)} (largest gap / estimate {ratio:.2f})")
-        for key, what in (("aligned", "event-aligned Hermite-Simpson collocation's estimate |tf_321 - tf_161| of tf_321"),
-                          ("radau", "event-aligned Radau IIA collocation's estimate |tf_80 - tf_40| of tf_80")):
-            aligned_report(mine, key, what)
+        for method, what in (("hermite-simpson", "event-aligned Hermite-Simpson collocation's estimate "
+                                                 "|tf_321 - tf_161| of tf_321"),
+                             ("radau", "event-aligned Radau IIA collocation's estimate |tf_80 - tf_40| of tf_80")):
+            aligned_report(mine, method, what)
         regularized_report([r for r in mine if not r["certified"] and "regularized_certified" in r])
 
 
-def aligned_report(rows: list[dict], key: str, what: str) -> None:
-    """How many certified tf lie within the event-aligned check ``key``'s estimate; for Radau also
+def aligned_report(rows: list[dict], method: str, what: str) -> None:
+    """How many certified tf lie within the event-aligned check ``method``'s estimate; for Radau also
     within 8 significant digits where the estimate is smaller (:meth:`AlignedCheck.agrees`)."""
+    key = CHECK_KEYS[method]
     aligned = [r for r in rows if r["certified"] and f"{key}_tf" in r]
     if not aligned:
         return
-    ratios = [as_check(r, key).ratio() for r in aligned]
-    floor = f"; within the estimate or 8 significant digits: {sum(as_check(r, key).agrees() for r in aligned)}" \
-        if key == "radau" else ""
+    ratios = [as_check(r, method).ratio() for r in aligned]
+    floor = f"; within the estimate or 8 significant digits: {sum(as_check(r, method).agrees() for r in aligned)}" \
+        if method == "radau" else ""
     print(f"certified tf within the {what}: {sum(v <= 1 for v in ratios)} of {len(aligned)} (largest gap / estimate "
           f"{max(ratios):.2f}; {sum(f'{key}_bias' in r for r in aligned)} of them regularized, IPOPT failed on "
           f"{sum(f'{key}_failure' in r for r in rows)}{floor})")
 
 
-def as_check(row: dict, key: str) -> AlignedCheck:
-    """The aligned check ``key`` of a row."""
-    return AlignedCheck(key, row["tf"], row[f"{key}_tf"], row[f"{key}_error"], row.get(f"{key}_bias", 0.0))
+def as_check(row: dict, method: str) -> AlignedCheck:
+    """The aligned check ``method`` of a row, read back from its fields (:func:`aligned_fields`)."""
+    key = CHECK_KEYS[method]
+    return AlignedCheck(method, row["tf"], row[f"{key}_tf"], row[f"{key}_error"], row.get(f"{key}_bias", 0.0))
 
 
 def regularized_report(rows: list[dict]) -> None:

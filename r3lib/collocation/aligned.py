@@ -95,7 +95,8 @@ differ by round-off, and an element of length 1e-15 spoils the collocation next 
 def distinct_events(events: np.ndarray) -> np.ndarray:
     """The normalized ``events`` inside (0, 1), sorted, each closer than :data:`SAME_EVENT` to the
     previous one dropped."""
-    inner = np.sort(np.asarray(events, float)[(np.asarray(events) > SAME_EVENT) & (np.asarray(events) < 1 - SAME_EVENT)])
+    events = np.sort(np.asarray(events, float))
+    inner = events[(events > SAME_EVENT) & (events < 1 - SAME_EVENT)]
     keep = np.ones(len(inner), bool)
     keep[1:] = np.diff(inner) >= SAME_EVENT
     return inner[keep]

@@ -55,29 +55,29 @@ def between_points_figure(hermite_simpson, radau, t: np.ndarray, x: np.ndarray, 
     only, and where the controls alternate the cubic passes beyond it.  Lines carry a ``gid``
     (``"hermite-simpson"``, ``"radau"``, ``"certified"``, ``"bound"``)."""
     fig = Figure(figsize=(10, 3.8), layout="constrained")
-    top, bottom = fig.subplots(1, 2, sharex=True)
+    velocity, control = fig.subplots(1, 2, sharex=True)
     a, b = window
     dense = np.linspace(a, b, 800)
     hs = (hermite_simpson.t >= a) & (hermite_simpson.t <= b)
     bound = hermite_simpson.problem.qd_max[joint]
-    top.axhline(np.sign(hermite_simpson.x[hs, 3 + joint].mean()) * bound, color="0.6", lw=0.8, ls="--",
+    velocity.axhline(np.sign(hermite_simpson.x[hs, 3 + joint].mean()) * bound, color="0.6", lw=0.8, ls="--",
                 gid="bound", label="bound")
-    top.plot(dense, hermite_simpson.state(dense)[:, 3 + joint], "-", lw=0.9, color="tab:orange", gid="hermite-simpson",
+    velocity.plot(dense, hermite_simpson.state(dense)[:, 3 + joint], "-", lw=0.9, color="tab:orange", gid="hermite-simpson",
              label="Hermite-Simpson (cubic)")
-    top.plot(hermite_simpson.t[hs], hermite_simpson.x[hs, 3 + joint], ".", ms=5, color="tab:orange",
+    velocity.plot(hermite_simpson.t[hs], hermite_simpson.x[hs, 3 + joint], ".", ms=5, color="tab:orange",
              gid="hermite-simpson")
-    top.plot(dense, radau.state(dense)[:, 3 + joint], "-", lw=0.9, color="tab:blue", gid="radau", label="Radau IIA")
+    velocity.plot(dense, radau.state(dense)[:, 3 + joint], "-", lw=0.9, color="tab:blue", gid="radau", label="Radau IIA")
     keep = (t >= a) & (t <= b)
-    top.plot(t[keep], x[keep, 3 + joint], "-", lw=1.6, color="k", alpha=0.6, gid="certified", label="certified")
-    top.set_title(rf"$\dot q_{joint + 1}$ [rad/s]")
-    bottom.plot(hermite_simpson.t[hs], hermite_simpson.u[hs, joint], ".-", ms=5, lw=0.8,
+    velocity.plot(t[keep], x[keep, 3 + joint], "-", lw=1.6, color="k", alpha=0.6, gid="certified", label="certified")
+    velocity.set_title(rf"$\dot q_{joint + 1}$ [rad/s]")
+    control.plot(hermite_simpson.t[hs], hermite_simpson.u[hs, joint], ".-", ms=5, lw=0.8,
                 color="tab:orange", gid="hermite-simpson")
     radau_u_t = radau.t[1:]
     keep_u = (radau_u_t >= a) & (radau_u_t <= b)
-    bottom.plot(radau_u_t[keep_u], radau.u[keep_u, joint], ".", ms=5, color="tab:blue", gid="radau")
-    bottom.plot(t[keep], u[keep, joint], "-", lw=1.6, color="k", alpha=0.6, gid="certified")
-    bottom.set_title(f"$u_{joint + 1}$ [V]")
-    for ax in (top, bottom):
+    control.plot(radau_u_t[keep_u], radau.u[keep_u, joint], ".", ms=5, color="tab:blue", gid="radau")
+    control.plot(t[keep], u[keep, joint], "-", lw=1.6, color="k", alpha=0.6, gid="certified")
+    control.set_title(f"$u_{joint + 1}$ [V]")
+    for ax in (velocity, control):
         ax.set_xlabel("t [s]")
-    fig.legend(*top.get_legend_handles_labels(), loc="outside lower center", ncols=4, fontsize=8)
+    fig.legend(*velocity.get_legend_handles_labels(), loc="outside lower center", ncols=4, fontsize=8)
     return fig
