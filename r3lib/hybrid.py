@@ -151,12 +151,17 @@ estimates of the free joints are noisy (up to 10 % of their largest magnitude ov
 of ``benchmarks/maneuvers.py``, maneuver 42, with no consistent sign against their ringing
 controls).  Tried after every other hypothesis of a mesh; the verification judges."""
 
+HELD_TOLERANCES = tuple(replace(tol, held=True) for tol in (Tolerances(), BRIDGING_TOLERANCES))
+"""The default and the bridging reader with velocity-bound runs on which the joint's own control is
+saturated read as held arcs (:mod:`r3lib.indirect.held`)."""
+
 READER_TOLERANCES = (Tolerances(), BRIDGING_TOLERANCES, *CRUISE_TOLERANCES, ANGLE_ARC_TOLERANCES,
-                     *(replace(tol, cruise=CRUISE_NOISY_SWITCHING) for tol in (Tolerances(), BRIDGING_TOLERANCES)))
+                     *(replace(tol, cruise=CRUISE_NOISY_SWITCHING) for tol in (Tolerances(), BRIDGING_TOLERANCES)),
+                     *HELD_TOLERANCES)
 """The structure hypotheses tried on every mesh, in order: the default reader, then the one that
 bridges Remark 4's oscillations of qd on a velocity-bound arc, then both with cruises, then short
-angle-bound runs read as arcs, then cruises read with the looser :data:`CRUISE_NOISY_SWITCHING` (a
-hypothesis that reads the same arcs as an earlier one is not tried again).  Reading two unsaturated
+angle-bound runs read as arcs, then cruises read with the looser :data:`CRUISE_NOISY_SWITCHING`,
+then held velocity bounds (a hypothesis that reads the same arcs as an earlier one is not tried again).  Reading two unsaturated
 grid points between opposite bounds as one switch certified none more of the 60 of
 ``benchmarks/maneuvers.py`` (0.2.10, tried and removed)."""
 
@@ -290,6 +295,7 @@ def _reader_label(tol: Tolerances) -> str:
          if tol.cruise else []) + \
         (["short angle-bound runs as arcs"] if tol.angle_touch != plain.angle_touch else []) + \
         (["singular arcs"] if tol.singular else []) + \
+        (["held bounds"] if tol.held else []) + \
         ([f"saturated within {tol.control:g}"] if tol.control != Tolerances().control else [])
     return f" ({', '.join(words)})" if words else ""
 

@@ -35,6 +35,9 @@ joint; for a free joint that goes onto its velocity bound there, its entry jump 
 On the cruise the shooting integrates the riding joints and the adjoints only; the free joints'
 motion is the second criterion's, computed after Newton.
 
+Held velocity bounds (minimum time): the junction conditions of :mod:`~r3lib.indirect.held`
+(hold, release, entry and exit of a held arc, handovers).
+
 Junctions for minimum time (H linear in u): tangency and W~_i = 0 at an entry,
 eta_i = 0 at an exit, W~_j = 0 at a bang-bang switch, W~_j = dW~_j/dt = 0 at the
 entry of a singular arc and nothing at its exit (two conditions for two times); a velocity
@@ -58,6 +61,7 @@ from ..problem import Problem
 from . import conditions as cond
 from .integrators import NXL, CvodesOptions, compile_laws, segment_integrator
 from .cruise import cruise_slots
+from .held import check_held_event, held_junction
 from .structure import TOUCH_KINDS, Event, Structure
 
 
@@ -170,7 +174,7 @@ def check_supported(problem: Problem, structure: Structure) -> None:
             )
         if e.kind in ("entry", "exit") and not cond.regular_hamiltonian(problem.objective):
             other = e.before if e.kind == "entry" else e.after
-            if other.kind not in ("control-bound", "singular"):
+            if other.kind not in ("control-bound", "singular", "holding"):
                 raise StructureError(
                     f"the {e.kind} of joint {e.joint} at t = {e.time:.4g} joins a {other.kind} arc: "
                     "in a minimum-time structure only junctions of velocity bounds with bang and singular arcs are implemented"
@@ -180,6 +184,8 @@ def check_supported(problem: Problem, structure: Structure) -> None:
         if e.kind.startswith("singular") and (problem.objective != "time" or "free" in (e.before.kind, e.after.kind)):
             raise StructureError(f"the singular arc of joint {e.joint} at t = {e.time:.4g} needs a minimum-time "
                                  "structure with bang arcs next to it")
+        if "held" in (e.before.kind, e.after.kind):
+            check_held_event(problem, structure, e)
         if "clipped" in (e.before.kind, e.after.kind):
             raise StructureError(f"a clipped arc of joint {e.joint} has a junction at t = {e.time:.4g}: "
                                  "the clip law covers the whole motion")
@@ -352,6 +358,9 @@ def _junction_residuals(problem: Problem, event: Event, law_before: tuple, law_a
     if event.kind == "entry" and event.before.kind == "singular":  # W~_j = 0 already holds on the singular arc
         return tangent
     af = cond.arc_functions(problem, law_before)
+    held = held_junction(problem, event, law_before, law_after, af, y_minus, tangent)
+    if held is not None:
+        return held
     if event.kind == "exit":
         _, eta = af.controls(y_minus)
         if event.after.kind == "singular":  # W~_j = 0 by continuity; dW~_j/dt = 0 starts the singular arc

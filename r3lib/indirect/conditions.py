@@ -18,10 +18,11 @@ On an arc every joint j follows one *control law* (:data:`JOINT_LAWS`):
 ``bang+``/``bang-`` (u_j = +-u_max, eq. 24), ``velocity+``/``velocity-``
 (qd_j on its upper/lower bound, boundary control from S_{3+j}^(1) = 0),
 ``angle+``/``angle-`` (q_j on its bound, boundary control from
-S_j^(2) = 0), or ``stationary`` (dH/du_j = 0, eq. 26, for the energy and
-power objectives).  The boundary controls, the multipliers eta and the
-stationary controls solve one linear system (H is at most quadratic in u), so
-one, two or three joints may be constrained at once.  The adjoints follow
+S_j^(2) = 0), ``stationary`` (dH/du_j = 0, eq. 26, for the energy and
+power objectives), or ``held+-`` (qd_i on its upper bound, u_i = -u_max) with ``holding`` for
+the joint whose control keeps S_{3+i}^(1) = 0 (:mod:`r3lib.indirect.held`).  The controls inside
+their bounds and the multipliers eta solve one linear system (H is at most quadratic in u): per
+active constraint S^(1) = 0 (or S^(2) = 0) and its eta, per such control dH/du_k = 0 and u_k.  The adjoints follow
 eq. 21, lambda' = -dH/dx with u and eta held fixed, by CasADi's automatic
 differentiation.
 
@@ -63,7 +64,7 @@ from .cruise import cruise_expressions
 from .families import NX, ParametricProblem, parametric, split_dynamics
 
 JOINT_LAWS = ("bang+", "bang-", "velocity+", "velocity-", "angle+", "angle-", "stationary", "clip", "singular",
-              "cruise")
+              "cruise", "held++", "held+-", "held-+", "held--", "holding")
 """The control laws a joint can follow on an arc."""
 
 NY = 2 * NX + 2
@@ -79,13 +80,20 @@ def check_law(law) -> tuple[str, str, str]:
 
 
 def law_side(entry: str) -> int:
-    """+1 for an upper bound or +u_max, -1 for a lower bound or -u_max, 0 for 'stationary'."""
+    """+1 for an upper bound or +u_max, -1 for a lower bound or -u_max, 0 for 'stationary'; for a
+    'held' law the side of its saturated control (its bound's is the arc's side)."""
     return {"+": 1, "-": -1}.get(entry[-1], 0)
 
 
 def law_kind(entry: str) -> str:
-    """'bang', 'velocity', 'angle', 'stationary', 'clip', 'singular' or 'cruise'."""
+    """'bang', 'velocity', 'angle', 'stationary', 'clip', 'singular', 'cruise', 'held' or 'holding'."""
     return entry.rstrip("+-")
+
+
+def constraint_kind(entry: str) -> str | None:
+    """The kind of the state constraint a law keeps active: 'velocity' (also for 'held'), 'angle' or None."""
+    kind = law_kind(entry)
+    return "velocity" if kind == "held" else kind if kind in ("velocity", "angle") else None
 
 
 # --------------------------------------------------------------------------
@@ -128,8 +136,8 @@ def hamiltonian_expr(problem: Problem, law, x, u, lam, eta):
     qdd = a + ca.mtimes(b, u)
     h = hamiltonian_free_expr(problem, x, u, lam)
     for i, entry in enumerate(law):
-        kind = law_kind(entry)
-        if kind in ("velocity", "angle"):
+        kind = constraint_kind(entry)
+        if kind is not None:
             h += eta[i] * constraint_derivative(kind, x[i], x[3 + i], qdd[i])
     return h
 
@@ -165,7 +173,7 @@ def free_quadratic_coefficients(problem: Problem, x, lam):
 def _clipped_controls(problem: Problem, law, x, lam):
     """u of the clip law for every joint: the minimizer of H over |u_i| <= u_max (eqs. 22, 26), for an
     H separable and quadratic in u, on an arc without active state constraints."""
-    if problem.objective == "time" or any(law_kind(e) in ("velocity", "angle") for e in law):
+    if problem.objective == "time" or any(constraint_kind(e) for e in law):
         raise ValueError(f"the clip law needs the energy or power objective and no state constraint, got {law}")
     w, c = free_quadratic_coefficients(problem, x, lam)
     return clipped_stationary_control(w, c, problem.umax)
@@ -248,7 +256,9 @@ def solve_controls_given(problem: Problem, law, x, lam, given: dict):
 
     Bang controls are fixed; boundary controls keep qdd_i at its target,
     eta_i makes dH/du_i = 0 for constrained joints, stationary controls make
-    dH/du_j = 0.  All of it is linear in the unknowns (u_A, u_S, eta_A).
+    dH/du_j = 0; a held joint's control is fixed and its eta_i makes dH/du_k = 0 of the
+    holding joint k, whose control keeps qdd_i at its target.  All of it is linear in the
+    unknowns (u_A, u_S, eta_A).
     """
     umax = problem.umax
     a, b = split_dynamics(x, problem.load)
@@ -265,6 +275,12 @@ def solve_controls_given(problem: Problem, law, x, lam, given: dict):
             u_parts.append(given[i] if kind == "singular" else law_side(entry) * umax)
             eta_parts.append(0)
             continue
+        if kind == "held":  # u_i on its bound; S^(1) = 0 kept by the holding joint's control
+            u_parts.append(law_side(entry) * umax)
+            residuals.append(qdd[i])
+            unknowns.append(eta_sym[i])
+            eta_parts.append(eta_sym[i])
+            continue
         if kind == "clip":
             clipped = _clipped_controls(problem, law, x, lam) if clipped is None else clipped
             u_parts.append(clipped[i])
@@ -272,9 +288,10 @@ def solve_controls_given(problem: Problem, law, x, lam, given: dict):
             continue
         unknowns.append(u_sym[i])
         u_parts.append(u_sym[i])
-        if kind == "stationary":
-            if problem.objective == "time":
-                raise ValueError("a 'stationary' control law needs the energy or power objective (eq. 26)")
+        if kind in ("stationary", "holding"):
+            if (kind == "stationary") == (problem.objective == "time"):
+                raise ValueError(f"a {kind!r} control law needs the " + ("energy or power objective (eq. 26)"
+                                 if kind == "stationary" else "minimum-time objective"))
             residuals.append(hu[i])
             eta_parts.append(0)
         else:

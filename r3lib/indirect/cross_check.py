@@ -3,7 +3,8 @@
 With the controls fixed by the structure (bang and boundary controls, no
 adjoints), the terminal conditions x(tf) = xf, the entry tangencies and the
 touch conditions (qd on its bound with qdd = 0; q on its bound with qd = 0, also at the entry of
-an angle-bound arc) determine tf and the switching times when their count matches.  This is an
+an angle-bound arc) and, where a held velocity bound starts or ends (hold, release), the boundary
+control on its bound, determine tf and the switching times when their count matches.  This is an
 independent check of the BVP's tf: a different system of equations, solved by
 the same Newton method.
 """
@@ -42,10 +43,15 @@ def _cross_check_residual(problem: Problem, structure: Structure) -> tuple[ca.Fu
     events = structure.events
     n_entries = sum(1 + angle_entry(e) for e in events if e.kind == "entry")  # two at an angle-bound entry
     n_touches = sum(e.kind in TOUCHES for e in events)
-    if len(laws) != n_entries + 2 * n_touches + cond.NX:
+    n_holds = sum(e.kind in ("hold", "release") for e in events)
+    if any(a.kind == "held" and any(a.switched) for a in structure.arcs):
+        raise StructureError("a held velocity bound starts or ends with a switch of the controls, whose time "
+                             "follows from the adjoints")
+    if len(laws) != n_entries + 2 * n_touches + n_holds + cond.NX:
         raise StructureError(
             f"the state equations alone do not fix the times of this structure: {len(laws)} interval lengths "
-            f"against {n_entries} entry tangencies + {2 * n_touches} touch conditions + 6 terminal conditions"
+            f"against {n_entries} entry tangencies + {2 * n_touches} touch conditions + {n_holds} held-bound "
+            "junctions + 6 terminal conditions"
         )
     lengths = ca.MX.sym("T", len(laws))
     zz = ca.DM(np.r_[problem.x0[: cond.NX], 0, 0])
@@ -57,6 +63,10 @@ def _cross_check_residual(problem: Problem, structure: Structure) -> tuple[ca.Fu
             res += tangency(problem, event, zz)
         if event is not None and event.kind in TOUCHES:
             res += touch_conditions(problem, event, zz, state_arc_functions(problem, law).rhs(zz))
+        if event is not None and event.kind in ("hold", "release"):
+            i = event.joint - 1 if event.kind == "hold" else law.index("holding")
+            side = event.after.control_side if event.kind == "hold" else cond.law_side(laws[k + 1][i])
+            res.append(state_arc_functions(problem, law).controls(zz)[i] - side * problem.umax)
     res.append(zz[: cond.NX] - ca.DM(problem.xf[: cond.NX]))
     return ca.Function("cross", [lengths], [ca.vertcat(*res)]), ca.Function("end", [lengths], [zz])
 

@@ -35,6 +35,8 @@ class Tolerances:
         (:mod:`r3lib.indirect.cruise`) where, on its inner grid points, every other joint's
         switching function estimate stays below ``cruise`` times its largest magnitude over
         the motion: the other joints get a ``cruise`` arc over the same interval.
+    held : read a minimum-time velocity-bound run on which the joint's own control is saturated
+        as a held arc, kept by the control of another joint (:mod:`r3lib.indirect.held`).
     """
 
     state: float = 1e-5
@@ -44,6 +46,7 @@ class Tolerances:
     angle_touch: int = 3
     singular: bool = False
     cruise: float = 0.0
+    held: bool = False
 
 
 BRIDGING_TOLERANCES = Tolerances(gap_points=8, gap_depth=1e-3)

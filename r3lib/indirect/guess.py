@@ -99,12 +99,12 @@ def eta_from_bound_multipliers(t: np.ndarray, qd: np.ndarray, lam_qd: np.ndarray
 
 
 def collocation_eta(sol, structure: Structure) -> np.ndarray:
-    """BDD multipliers eta (N, 3) on the velocity-bound arcs, estimated from the
+    """BDD multipliers eta (N, 3) on the velocity-bound (and held) arcs, estimated from the
     collocation's bound multipliers of qd (see :func:`eta_from_bound_multipliers`)."""
     t = np.asarray(sol.t)
     eta = np.zeros((len(t), 3))
     for arc in structure.arcs:
-        if arc.kind != "velocity-bound":
+        if arc.kind not in ("velocity-bound", "held"):
             continue
         j = arc.joint - 1
         a = int(np.argmin(np.abs(t - arc.start)))
@@ -135,7 +135,8 @@ def collocation_adjoints(sol, structure: Structure) -> tuple[np.ndarray, np.ndar
     x = sol.x[:, : cond.NX]
     lam = sol.costate[:, : cond.NX]
     for kind, eta in (("velocity", eta_v), ("angle", eta_a)):  # a joint may have arcs of both kinds
-        kinds = [kind if any(a.kind == f"{kind}-bound" for a in structure.joint_arcs(j)) else None for j in (1, 2, 3)]
+        arcs = (f"{kind}-bound",) + (("held",) if kind == "velocity" else ())
+        kinds = [kind if any(a.kind in arcs for a in structure.joint_arcs(j)) else None for j in (1, 2, 3)]
         lam = bdd_from_direct(lam, x, eta, kinds, rate)
     return lam, eta_v + eta_a
 

@@ -15,7 +15,7 @@ angle-bound arc (its junction times at the first grid points on and off the boun
 ``Structure.grid_times`` are the estimated switching times in Table 2's
 convention: the first grid point on the bound (entry), the first grid point
 off it (exit), the first grid point off the old control bound (switch); the
-arcs themselves carry sub-grid refinements of these (:func:`refined_time`),
+arcs themselves carry sub-grid refinements of these (:func:`~r3lib.indirect.junction_times.refined_time`),
 which start Newton closer to the solution.
 """
 from __future__ import annotations
@@ -26,6 +26,8 @@ import numpy as np
 
 from ..errors import StructureError
 from .cruise import cruise_runs
+from .held import held_runs, with_held_runs
+from .junction_times import refined_time, touch_time
 from .grid_runs import BRIDGING_TOLERANCES, Tolerances, constrained_runs, true_runs  # noqa: F401 (the API)
 from .structure import TOUCH_KINDS, Arc, Structure, Touch
 
@@ -195,11 +197,16 @@ def touching_state(sol, kind: str, joint: int) -> np.ndarray:
     return sol.x[:, 2 + joint] if kind == "velocity" else sol.x[:, joint - 1]
 
 
-def _joint_arcs(sol, joint: int, tol: Tolerances,
-                cruises: tuple = ()) -> tuple[list[Arc], list[tuple[int, str]]]:
+LINKED = ("cruise", "holding")
+"""Arcs whose junctions are another joint's events (a riding or a held joint's)."""
+
+
+def _joint_arcs(sol, joint: int, tol: Tolerances, cruises: tuple = (),
+                helds: tuple = ()) -> tuple[list[Arc], list[tuple[int, str]]]:
     """All arcs of one joint (1..3): state constrained ones from the states, the rest from u;
     and its touch points (minimum time only) as (grid index, 'velocity' or 'angle'); a cruise arc
-    over each of ``cruises`` (grid ranges of another joint's velocity-bound run, :func:`cruise_runs`)."""
+    over each of ``cruises`` (grid ranges of another joint's velocity-bound run, :func:`cruise_runs`);
+    held and holding arcs of ``helds`` (:func:`~r3lib.indirect.held.held_runs`)."""
     problem = sol.problem
     t, j = sol.t, joint - 1
     time_optimal = problem.objective == "time"
@@ -214,7 +221,7 @@ def _joint_arcs(sol, joint: int, tol: Tolerances,
     mine = [(a, b) for a, b, riding in cruises if joint not in riding]
     runs = sorted(_outside_cruises(runs, mine, joint, t))  # velocity and angle runs in time order
     _check_separation([(a, b, s) for a, b, s, _ in runs], f"joint {joint}")
-    runs = sorted(runs + [(a, b, 0, "cruise") for a, b in mine])
+    runs, control = with_held_runs(sorted(runs + [(a, b, 0, "cruise") for a, b in mine]), helds, joint)
     touches = [(a, kind.split("-")[0]) for a, b, _, kind in runs if a == b]
     at = tuple(k for k, _ in touches)
     arcs, lo = [], 0
@@ -226,16 +233,16 @@ def _joint_arcs(sol, joint: int, tol: Tolerances,
             else:  # it leaves its bound as the cruise starts
                 arcs[-1] = replace(arcs[-1], end=t[a])
         elif a > lo:  # a cruise adjoins the velocity-bound arc of a free joint that it starts or ends
-            after_cruise = bool(arcs) and arcs[-1].kind == "cruise"
-            arcs += _segments_next_to_cruises(sol, j, lo, a - 1, tol, at, after_cruise, kind == "cruise")
+            after_cruise = bool(arcs) and arcs[-1].kind in LINKED
+            arcs += _segments_next_to_cruises(sol, j, lo, a - 1, tol, at, after_cruise, kind in LINKED)
         exit_k = b + 1  # first grid point off the bound
-        arcs.append(Arc(kind, joint, start, t[exit_k], side))
+        arcs.append(Arc(kind, joint, start, t[exit_k], side, *(control[a] if kind == "held" else ())))
         lo = exit_k
     n = len(t) - 1
     if lo >= n:
         raise StructureError(f"qd{joint} leaves its bound in the last grid interval: not resolved by the grid",
                              (t[n - 1], t[n]))
-    arcs += _segments_next_to_cruises(sol, j, lo, n, tol, at, bool(arcs) and arcs[-1].kind == "cruise", False)
+    arcs += _segments_next_to_cruises(sol, j, lo, n, tol, at, bool(arcs) and arcs[-1].kind in LINKED, False)
     return arcs, touches
 
 
@@ -246,11 +253,13 @@ control starts (or stops) moving freely a grid point or two before the grid reso
 
 def _between_bound_and_cruise(sol, j: int, lo: int, hi: int, tol: Tolerances, before: str, after: str) -> bool:
     """True when grid points lo..hi of joint j (0-based) lie between its velocity-bound arc and a
-    cruise, are at most CRUISE_EDGE_POINTS, and none has a saturated control: the collocation's
-    free joint leaves its bound (or reaches it) a grid point early, and the reader lets its arc end
-    (or start) with the cruise, as the free motion allows."""
+    cruise (or a holding arc), are at most CRUISE_EDGE_POINTS, and none has a saturated control: the
+    collocation's free joint leaves its bound (or reaches it) a grid point early, and the reader lets
+    its arc end (or start) with the cruise, as the free motion allows (a handover, where the holder
+    leaves its bound as it starts holding, or reaches it as it stops)."""
     saturated = np.abs(sol.u[lo : hi + 1, j]) >= sol.problem.umax * (1 - tol.control)
-    return {before, after} == {"cruise", "velocity-bound"} and hi - lo + 1 <= CRUISE_EDGE_POINTS \
+    return {before, after} in ({"cruise", "velocity-bound"}, {"holding", "velocity-bound"}) \
+        and hi - lo + 1 <= CRUISE_EDGE_POINTS \
         and not saturated.any()
 
 
@@ -301,24 +310,17 @@ def _outside_cruises(runs: list, cruises: list, joint: int, t: np.ndarray) -> li
     return out
 
 
-def touch_time(t: np.ndarray, values: np.ndarray, k: int) -> float:
-    """Sub-grid estimate of a touch point at grid point k: the vertex of the parabola through
-    |qd| (or |q|) at k - 1, k, k + 1, kept inside [t[k-1], t[k+1]]."""
-    (a, b, _) = np.polyfit(t[k - 1 : k + 2], np.abs(values[k - 1 : k + 2]), 2)
-    return float(np.clip(-b / (2 * a), t[k - 1], t[k + 1])) if a < 0 else float(t[k])
-
-
 def read_structure(sol, tol: Tolerances | None = None) -> Structure:
     """The switching structure of a collocation solution (sec. 3.4, Table 2's estimates).
 
     ``sol`` is a :class:`~r3lib.collocation.CollocationSolution`.  The arcs
-    carry sub-grid estimates of the switching points (:func:`refined_time`);
+    carry sub-grid estimates of the switching points (:func:`~r3lib.indirect.junction_times.refined_time`);
     ``grid_times`` keeps the grid times of Table 2's convention.  Raises
     StructureError naming what it met when the structure is not clear.
     """
     tol = tol or Tolerances()
-    cruises = tuple(cruise_runs(sol, tol))
-    read = [_joint_arcs(sol, j, tol, cruises) for j in (1, 2, 3)]
+    cruises, helds = tuple(cruise_runs(sol, tol)), tuple(held_runs(sol, tol))
+    read = [_joint_arcs(sol, j, tol, cruises, helds) for j in (1, 2, 3)]
     per_joint = [arcs for arcs, _ in read]
     touch_points = [(j, k, kind, touching_state(sol, kind, j)) for j, (_, ks) in zip((1, 2, 3), read)
                     for k, kind in ks]
@@ -334,15 +336,18 @@ def read_structure(sol, tol: Tolerances | None = None) -> Structure:
             arcs, times = per_joint[c - 1], junctions[c - 1]
             riding |= {arc.start: v for arc, v in zip(arcs[1:], times) if arc.start == sol.t[a]}
             riding |= {arc.end: v for arc, v in zip(arcs[:-1], times) if arc.end == sol.t[b + 1]}
+    for h in helds:  # the holder's junctions are the held joint's
+        arcs, times = per_joint[h.joint - 1], junctions[h.joint - 1]
+        riding |= {a.end: v for a, b, v in zip(arcs[:-1], arcs[1:], times) if "held" in (a.kind, b.kind)}
     for arcs, times in zip(per_joint, junctions):
-        times = [riding[b.start] if "cruise" in (a.kind, b.kind) else v for a, b, v in zip(arcs[:-1], arcs[1:], times)]
+        times = [riding[b.start] if {a.kind, b.kind} & set(LINKED) else v for a, b, v in zip(arcs[:-1], arcs[1:], times)]
         bounds = [0.0] + times + [float(sol.tf)]
         if np.any(np.diff(bounds) <= 0):
             k = int(np.argmin(np.diff(bounds)))
             raise StructureError(f"junctions of joint {arcs[0].joint} at t = {bounds[k]:.4g} and {bounds[k + 1]:.4g} "
                                  "fall in one grid interval: a cluster the grid does not resolve",
                                  (bounds[k], bounds[k + 1]))
-        refined += [Arc(a.kind, a.joint, lo, hi, a.side) for a, lo, hi in zip(arcs, bounds[:-1], bounds[1:])]
+        refined += [replace(a, start=lo, end=hi) for a, lo, hi in zip(arcs, bounds[:-1], bounds[1:])]
     structure = Structure(tuple(refined), float(sol.tf), sol.problem.objective,
                           grid_times=tuple(grid.switching_times), touches=touches)
     if tol.singular:
@@ -368,69 +373,10 @@ def _separated(structure: Structure, t: np.ndarray) -> Structure:
             if time >= min(event.after.end, structure.tf) or event.before not in arcs or event.after not in arcs:
                 return structure
             before, after = arcs.index(event.before), arcs.index(event.after)
-            arcs[before] = Arc(event.before.kind, event.joint, event.before.start, time, event.before.side)
-            arcs[after] = Arc(event.after.kind, event.joint, time, event.after.end, event.after.side)
+            arcs[before] = replace(event.before, end=time)
+            arcs[after] = replace(event.after, start=time)
         previous = time
     return Structure(tuple(arcs), structure.tf, structure.objective, structure.grid_times, structure.touches)
-
-
-def refined_time(sol, before: Arc, after: Arc) -> float:
-    """A sub-grid estimate of a switching point from the grid values next to it.
-
-    Entry into a velocity bound: the last grid point before it, extrapolated
-    linearly to the bound; exit: the first grid point after it, extrapolated
-    back to the bound; switch: the zero of the piecewise linear control.  The
-    estimate stays within the grid interval of the Table 2 estimate.
-    """
-    t = np.asarray(sol.t)
-    j = before.joint - 1
-    k = int(np.argmin(np.abs(t - after.start)))
-    if "angle-bound" in (before.kind, after.kind):
-        return float(t[k])
-    if "singular" in (before.kind, after.kind) and "velocity-bound" not in (before.kind, after.kind):
-        return float(t[k])  # Table 2's time: the collocation control rings there
-    if "free" in (before.kind, after.kind):
-        return _free_junction_time(sol, before, after, int(np.searchsorted(t, after.start)))
-    if before.kind == after.kind == "control-bound":
-        u = sol.u[:, j]
-        for i in range(max(k - 1, 0), min(k + 1, len(t) - 1)):
-            if u[i] * before.side > 0 >= u[i + 1] * before.side:
-                return float(t[i] + (t[i + 1] - t[i]) * u[i] / (u[i] - u[i + 1]))
-        return float(t[k])
-    qd = np.abs(sol.x[:, 3 + j])
-    bound = sol.problem.qd_max[j]
-    if after.kind == "velocity-bound" and k >= 2:
-        gap, slope = bound - qd[k - 1], (qd[k - 1] - qd[k - 2]) / (t[k - 1] - t[k - 2])
-        return float(t[k - 1] + np.clip(gap / slope if slope > 0 else 0.0, 0.0, t[k] - t[k - 1]))
-    if before.kind == "velocity-bound" and k + 1 < len(t):
-        gap, slope = bound - qd[k], (qd[k] - qd[k + 1]) / (t[k + 1] - t[k])
-        return float(t[k] - np.clip(gap / slope if slope > 0 else 0.0, 0.0, t[k] - t[k - 1]))
-    return float(t[k])
-
-
-def _free_junction_time(sol, before: Arc, after: Arc, k: int) -> float:
-    """Sub-grid estimate of a junction of a free arc (energy, power), grid index k of Table 2's time.
-
-    The control is continuous there.  Free <-> saturated: the free control
-    extrapolated linearly from the two grid points on the free side to +-u_max,
-    kept strictly inside the grid interval before t[k] (1 % of it off its ends).
-    Free <-> velocity bound (a tangential junction, qd_i has a double contact):
-    the middle of that interval.
-    """
-    t = np.asarray(sol.t)
-    h = t[k] - t[k - 1]
-    mid = float(t[k] - 0.5 * h)
-    bang = before if before.kind == "control-bound" else after if after.kind == "control-bound" else None
-    if bang is None:
-        return mid
-    u = sol.u[:, before.joint - 1] * bang.side
-    umax = sol.problem.umax
-    i0, i1 = (k, k + 1) if before is bang else (k - 2, k - 1)  # two free grid points next to the junction
-    if i0 < 0 or i1 >= len(t) or u[i1] == u[i0]:
-        return mid
-    slope = (u[i1] - u[i0]) / (t[i1] - t[i0])
-    crossing = t[i0] + (umax - u[i0]) / slope
-    return float(np.clip(crossing, t[k - 1] + 0.01 * h, t[k] - 0.01 * h))
 
 
 def _check_distinct_events(structure: Structure, t: np.ndarray) -> None:

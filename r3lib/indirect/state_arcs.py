@@ -24,13 +24,16 @@ def state_controls(problem: Problem, law, x):
     a, b = split_dynamics(x, problem.load)
     u_sym = ca.SX.sym("u", 3)
     qdd = a + ca.mtimes(b, u_sym)
-    fixed = {i: cond.law_side(e) * problem.umax for i, e in enumerate(law) if cond.law_kind(e) == "bang"}
-    active = [i for i in range(3) if i not in fixed]
+    fixed = {i: cond.law_side(e) * problem.umax for i, e in enumerate(law) if cond.law_kind(e) in ("bang", "held")}
+    active = [i for i in range(3) if i not in fixed]  # boundary and holding controls
     u_vec = ca.vertcat(*[fixed.get(i, u_sym[i]) for i in range(3)])
     if not active:
         return u_vec
     z = ca.vertcat(*[u_sym[i] for i in active])
-    r = ca.vertcat(*[qdd[i] - cond.constraint_target_qdd(cond.law_kind(law[i]), x[i], x[3 + i]) for i in active])
+    kinds = [cond.constraint_kind(e) for e in law]
+    if sum(k is not None for k in kinds) != len(active):
+        raise ValueError(f"law {law} has controls that neither a bound nor a state constraint fixes")
+    r = ca.vertcat(*[qdd[i] - cond.constraint_target_qdd(kind, x[i], x[3 + i]) for i, kind in enumerate(kinds) if kind])
     r = ca.substitute(r, u_sym, u_vec)
     z_sol = -ca.solve(ca.jacobian(r, z), ca.substitute(r, z, ca.DM.zeros(z.shape)))
     return ca.substitute(u_vec, z, z_sol)

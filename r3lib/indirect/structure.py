@@ -4,9 +4,11 @@ A :class:`Structure` is, per joint, a sequence of arcs covering [0, tf]:
 ``control-bound`` (u_j = +-u_max), ``velocity-bound`` (qd_j on its bound,
 eq. 11), ``angle-bound`` (q_j on its bound, eq. 10), ``free`` (u_j strictly
 inside its bounds, energy and power objectives), ``singular`` (u_j inside its
-bounds, minimum time) or ``cruise`` (minimum time: u_j left free by the minimum time while
+bounds, minimum time), ``cruise`` (minimum time: u_j left free by the minimum time while
 another joint rides its velocity bound, and chosen by the second criterion of
-:mod:`r3lib.indirect.cruise`).  The junctions between
+:mod:`r3lib.indirect.cruise`), or ``held`` and ``holding`` (minimum time: qd_i on its bound with
+u_i saturated, the bound kept by the control of another joint k on its ``holding`` arc,
+:mod:`r3lib.indirect.held`).  The junctions between
 consecutive arcs of a joint are the switching points: *entry* and *exit* of a
 state constraint and bang-bang *switch* of a control (or a free control reaching its bound).
 
@@ -17,12 +19,13 @@ reads a structure off a collocation solution.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 
 from ..errors import StructureError
 
-ARC_KINDS = ("control-bound", "velocity-bound", "angle-bound", "free", "clipped", "singular", "cruise")
+ARC_KINDS = ("control-bound", "velocity-bound", "angle-bound", "free", "clipped", "singular", "cruise", "held",
+             "holding")
 """Kinds of arcs (a joint is on exactly one at any time).  A ``clipped`` arc follows the
 clip law of :mod:`r3lib.indirect.conditions` (the stationary control clipped to the
 bound): its free and saturated parts are not told apart (:mod:`r3lib.indirect.clip_law`).  On a ``singular``
@@ -30,29 +33,45 @@ arc of a minimum-time motion the switching function of u_j vanishes on an interv
 inside its bounds (:func:`r3lib.indirect.conditions.singular_derivatives`).  A ``cruise`` arc of
 u_j spans exactly a velocity-bound arc of another joint (the cruising joint), over which all
 three switching functions vanish (:mod:`r3lib.indirect.cruise`); its junctions are those of the
-cruising joint's velocity bound, not events of their own."""
+cruising joint's velocity bound, not events of their own.  On a ``held`` arc of joint i, qd_i is on
+its bound (``side``) and u_i = ``control_side`` u_max, and a ``holding`` arc of another joint spans
+it: that joint's control keeps qdd_i = 0 (:mod:`r3lib.indirect.held`); the holding arc's junctions
+are the held arc's."""
 
 _LAW_OF_KIND = {"control-bound": "bang", "velocity-bound": "velocity", "angle-bound": "angle", "free": "stationary",
-                "clipped": "clip", "singular": "singular", "cruise": "cruise"}
+                "clipped": "clip", "singular": "singular", "cruise": "cruise", "held": "held",
+                "holding": "holding"}
 
-_UNSIDED = ("free", "clipped", "singular", "cruise")
+_UNSIDED = ("free", "clipped", "singular", "cruise", "holding")
+
+STATE_ARCS = ("velocity-bound", "angle-bound", "held")
+"""Arcs on which the joint's own state constraint is active."""
+
+_SIGN = {1: "+", -1: "-"}
 
 
 @dataclass(frozen=True)
 class Arc:
     """One arc of joint ``joint`` (1..3) on [start, end]; ``side`` is +1 (upper
-    bound / +u_max) or -1 (lower / -u_max), 0 for a free arc."""
+    bound / +u_max) or -1 (lower / -u_max), 0 for a free arc; ``control_side`` the side of
+    the saturated control on a ``held`` arc (0 on every other), and ``switched`` whether it
+    starts (ends) with a switch of the controls at a hold (release) rather than with a control
+    reaching its bound (:mod:`r3lib.indirect.held`)."""
 
     kind: str
     joint: int
     start: float
     end: float
     side: int
+    control_side: int = 0
+    switched: tuple[bool, bool] = (False, False)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "start", float(self.start))
         object.__setattr__(self, "end", float(self.end))
         object.__setattr__(self, "side", int(self.side))
+        object.__setattr__(self, "control_side", int(self.control_side))
+        object.__setattr__(self, "switched", tuple(bool(v) for v in self.switched))
         if self.kind not in ARC_KINDS:
             raise ValueError(f"arc kind must be one of {ARC_KINDS}, got {self.kind!r}")
         if self.joint not in (1, 2, 3):
@@ -60,17 +79,21 @@ class Arc:
         if not self.start < self.end:
             raise ValueError(f"an arc needs start < end, got [{self.start}, {self.end}]")
         if (self.side == 0) != (self.kind in _UNSIDED) or self.side not in (-1, 0, 1):
-            raise ValueError(f"side must be +-1 for a {self.kind} arc and 0 for a free, clipped, singular or cruise one, "
-                             f"got {self.side!r}")
+            raise ValueError(f"side must be +-1 for a {self.kind} arc and 0 for a free, clipped, singular, cruise or "
+                             f"holding one, got {self.side!r}")
+        if (self.kind == "held") != (self.control_side in (-1, 1)) or self.control_side not in (-1, 0, 1):
+            raise ValueError(f"control_side must be +-1 for a held arc and 0 for a {self.kind} one, "
+                             f"got {self.control_side!r}")
 
     @property
     def law(self) -> str:
         """The control law of :mod:`r3lib.indirect.conditions` on this arc."""
         base = _LAW_OF_KIND[self.kind]
-        return base if self.side == 0 else base + ("+" if self.side > 0 else "-")
+        return base if self.side == 0 else base + _SIGN[self.side] + _SIGN.get(self.control_side, "")
 
     def as_dict(self) -> dict:
-        return {"kind": self.kind, "joint": self.joint, "start": self.start, "end": self.end, "side": self.side}
+        out = {"kind": self.kind, "joint": self.joint, "start": self.start, "end": self.end, "side": self.side}
+        return out | ({"control_side": self.control_side, "switched": list(self.switched)} if self.kind == "held" else {})
 
 
 TOUCH_KINDS = {"velocity": "touch", "angle": "angle-touch"}
@@ -111,7 +134,8 @@ class Touch:
 @dataclass(frozen=True)
 class Event:
     """A switching point: ``kind`` 'entry', 'exit', 'switch', 'touch' (of a velocity bound), 'angle-touch',
-    'singular-entry' or 'singular-exit' of joint ``joint`` (1..3)
+    'singular-entry', 'singular-exit', 'hold' (qd_i on its bound, u_i reaches u_max and another joint
+    takes the bound over) or 'release' (the reverse) of joint ``joint`` (1..3)
     at estimated time ``time``, between arcs ``before`` and ``after`` of that joint (the same
     arc for a touch point)."""
 
@@ -145,6 +169,7 @@ class Structure:
         for arc in self.arcs:
             if arc.kind == "cruise":
                 self._check_cruise(arc)
+        self._check_holding()
 
     def _check_cruise(self, arc: Arc) -> None:
         """A ``cruise`` arc needs every other joint on a velocity-bound arc that covers it or on a
@@ -161,6 +186,25 @@ class Structure:
             raise StructureError(f"the cruise arc of joint {arc.joint} on [{arc.start:.4g}, {arc.end:.4g}] needs the "
                                  "other joints on velocity-bound arcs over it (one entering where it starts, one "
                                  "leaving where it ends) or on cruise arcs over the same interval")
+
+    def _check_holding(self) -> None:
+        """Every ``held`` arc is spanned by exactly one ``holding`` arc of another joint (the same
+        start and end), and every holding arc spans a held arc."""
+        tol = 1e-12 * max(1.0, self.tf)
+        held = [a for a in self.arcs if a.kind == "held"]
+        holding = [a for a in self.arcs if a.kind == "holding"]
+        pairs = [(a, b) for a in held for b in holding if b.joint != a.joint
+                 and abs(a.start - b.start) <= tol and abs(a.end - b.end) <= tol]
+        for arc in held + holding:
+            if sum(arc in pair for pair in pairs) != 1:
+                raise StructureError(f"the {arc.kind} arc of joint {arc.joint} on [{arc.start:.4g}, {arc.end:.4g}] "
+                                     "needs exactly one " + ("holding" if arc.kind == "held" else "held") +
+                                     " arc of another joint over the same interval")
+
+    def holder(self, arc: Arc) -> int:
+        """The joint (1..3) whose holding arc spans the held ``arc``."""
+        return next(b.joint for b in self.arcs if b.kind == "holding" and b.joint != arc.joint
+                    and abs(b.start - arc.start) <= 1e-12 * max(1.0, self.tf))
 
     def arc_at(self, joint: int, t: float) -> Arc:
         """The arc of ``joint`` that contains t (at a junction the later one)."""
@@ -183,10 +227,24 @@ class Structure:
         for j in (1, 2, 3):
             arcs = self.joint_arcs(j)
             out += [Event(_event_kind(a, b), j, b.start, a, b) for a, b in zip(arcs[:-1], arcs[1:])
-                    if "cruise" not in (a.kind, b.kind)]  # the cruising joint's entry and exit hold them
+                    if self._is_event(a, b)]
         out += [Event(s.event_kind, s.joint, s.time, self.arc_at(s.joint, s.time), self.arc_at(s.joint, s.time),
                       s.side) for s in self.touches]
         return sorted(out, key=lambda e: e.time)
+
+    def _is_event(self, before: Arc, after: Arc) -> bool:
+        """Whether the junction of two arcs of a joint is an event of its own: a cruise's or a holding
+        arc's junctions are the riding or the held joint's events, except a *handover*, where the
+        holder goes on its own velocity bound as the held joint leaves its bound (then the holder's
+        entry is the event, and the held arc's end is not)."""
+        if "cruise" in (before.kind, after.kind) or after.kind == "holding":
+            return False
+        if before.kind == "holding":
+            return after.kind == "velocity-bound"
+        if before.kind == "held":
+            holder = self.arc_at(self.holder(before), before.end)
+            return holder.kind != "velocity-bound"
+        return True
 
     @property
     def switching_times(self) -> list[float]:
@@ -228,7 +286,7 @@ class Structure:
         if len(mapping) != len(old):
             raise ValueError("with_times needs a structure with distinct switching times")
         return Structure(
-            tuple(Arc(a.kind, a.joint, mapping[a.start], mapping[a.end], a.side) for a in self.arcs),
+            tuple(replace(a, start=mapping[a.start], end=mapping[a.end]) for a in self.arcs),
             tf,
             self.objective,
             touches=tuple(Touch(s.joint, mapping[s.time], s.side, s.kind) for s in self.touches),
@@ -240,9 +298,11 @@ class Structure:
 
 
 def _event_kind(before: Arc, after: Arc) -> str:
-    if after.kind in ("velocity-bound", "angle-bound"):
+    if {before.kind, after.kind} == {"velocity-bound", "held"}:  # the bound stays active; u_i reaches or leaves u_max
+        return "hold" if after.kind == "held" else "release"
+    if after.kind in STATE_ARCS:
         return "entry"
-    if before.kind in ("velocity-bound", "angle-bound"):
+    if before.kind in STATE_ARCS:
         return "exit"
     if after.kind == "singular":
         return "singular-entry"
@@ -262,5 +322,5 @@ def _check_joint_sequence(arcs: list[Arc], tf: float) -> None:
             raise StructureError(f"joint {j}: gap or overlap between arcs ending {a.end:g} and starting {b.start:g}")
         if a.kind == b.kind and a.side == b.side:
             raise StructureError(f"joint {j}: two consecutive {a.kind} arcs with the same side at t = {b.start:g}")
-        if a.kind in ("velocity-bound", "angle-bound") and b.kind in ("velocity-bound", "angle-bound"):
+        if a.kind in STATE_ARCS and b.kind in STATE_ARCS and "held" not in (a.kind, b.kind):
             raise StructureError(f"joint {j}: state constraint arcs at t = {b.start:g} without an arc in between")

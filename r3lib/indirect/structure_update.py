@@ -14,7 +14,7 @@ iterate is read the same way (:func:`shoot_and_update`); that iterate itself is 
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -25,13 +25,13 @@ from .guess import cruise_guess
 from .newton import NewtonOptions
 from .reader import Tolerances, read_structure
 from .solution import ShootingSolution, last_iterate, shoot
-from .structure import Structure
-from .verification import failed_checks
+from .structure import Arc, Structure, Touch
+from .verification import VERIFICATION_TOLERANCES, failed_checks
 
-KEPT_ARCS = ("velocity-bound", "angle-bound", "singular", "cruise")
+KEPT_ARCS = ("velocity-bound", "angle-bound", "singular", "cruise", "held", "holding")
 """Arcs on which a joint's control is not given by the sign (or the clipped value) of its own
-switching function: the boundary controls of the state constraints, the singular control, and
-the second criterion's free motion on a cruise.  The sample keeps the trajectory's control there."""
+switching function: the boundary controls of the state constraints, the singular control,
+the second criterion's free motion on a cruise, and a held bound's two controls.  The sample keeps the trajectory's control there."""
 
 LAST_ITERATE_RESIDUAL = 1e-6
 """The largest residual (max norm) of a failed Newton's last iterate that :func:`shoot_and_update`
@@ -142,7 +142,7 @@ def verified(problem: Problem, trial: ShootingSolution, nodes: int, options: New
         if trial.certified:
             return trial
         try:
-            structure = read_structure(trajectory_sample(trial), tol)
+            structure = with_touch(trial) or read_structure(trajectory_sample(trial), tol)
         except StructureError as err:
             failed.append(f"the structure cannot be read again from it: {err}")
             break
@@ -161,6 +161,64 @@ def verified(problem: Problem, trial: ShootingSolution, nodes: int, options: New
     raise StructureError(head + "; ".join(failed))
 
 
+TOUCH_EXCESS = 0.02
+"""The largest relative excess of a velocity over its bound, on a bang arc, that :func:`with_touch`
+reads as a missing touch point (farther beyond it the motion is far from one)."""
+
+
+def with_touch(trial: ShootingSolution) -> Structure | None:
+    """The trial's structure with a velocity touch point added where its dense trajectory exceeds
+    a velocity bound the most, if that excess is the only bound that fails, lies below
+    :data:`TOUCH_EXCESS` and falls on a bang arc of that joint away from its touch points; where the
+    excess spans a switch of that joint's control (qd peaks at the switch), a short velocity-bound arc
+    over the excess instead; else None.  The collocation's qd peaks below the bound there (its grid
+    points miss it), and the samples of the trial may show spurious slivers of bang arcs where a
+    switching function starts from zero at a junction."""
+    problem, traj, structure = trial.problem, trial.trajectory, trial.structure
+    if problem.qd_max is None or problem.objective != "time":
+        return None
+    ratio = np.abs(traj.y[:, 3:6]) / problem.qd_max - 1
+    k, j = np.unravel_index(np.argmax(ratio), ratio.shape)
+    t, tol = float(traj.t[k]), VERIFICATION_TOLERANCES["bound_violation"]
+    others = [v for v, name in ((np.abs(traj.u) / problem.umax - 1, "u"),
+                                (np.abs(traj.y[:, :3]) / problem.q_max - 1 if problem.q_max is not None else None, "q"))
+              if v is not None]
+    if not tol < ratio[k, j] < TOUCH_EXCESS or any(np.max(v) > tol for v in others) \
+            or structure.arc_at(j + 1, t).kind != "control-bound" \
+            or any(s.joint == j + 1 and abs(s.time - t) < 1e-6 * structure.tf for s in structure.touches):
+        return None
+    side, (lo, hi) = int(np.sign(traj.y[k, 3 + j])), _run_around(ratio[:, j] > 0, int(k))
+    t_a, t_b = (_crossing(traj.t, ratio[:, j], m, m + 1) for m in (max(lo - 1, 0), min(hi, len(traj.t) - 2)))
+    joint_arcs = structure.joint_arcs(j + 1)
+    switch = next((n for n, (a, b) in enumerate(zip(joint_arcs[:-1], joint_arcs[1:]))
+                   if a.kind == b.kind == "control-bound" and t_a < a.end < t_b), None)
+    try:
+        if switch is None:
+            touch = Touch(int(j) + 1, t, side, "velocity")
+            return Structure(structure.arcs, structure.tf, structure.objective, touches=structure.touches + (touch,))
+        before, after = joint_arcs[switch], joint_arcs[switch + 1]
+        arcs = [a for a in structure.arcs if a not in (before, after)] + \
+            [replace(before, end=t_a), Arc("velocity-bound", int(j) + 1, t_a, t_b, side), replace(after, start=t_b)]
+        return Structure(tuple(arcs), structure.tf, structure.objective, touches=structure.touches)
+    except (StructureError, ValueError):
+        return None
+
+
+def _crossing(t: np.ndarray, r: np.ndarray, m: int, n: int) -> float:
+    """Where r, linear between samples m and n, crosses zero (t[m] if it does not)."""
+    return float(t[m] + (t[n] - t[m]) * r[m] / (r[m] - r[n])) if r[m] * r[n] < 0 else float(t[m])
+
+
+def _run_around(mask: np.ndarray, k: int) -> tuple[int, int]:
+    """The first and last index of the run of True in ``mask`` that holds index k."""
+    lo, hi = k, k
+    while lo > 0 and mask[lo - 1]:
+        lo -= 1
+    while hi + 1 < len(mask) and mask[hi + 1]:
+        hi += 1
+    return lo, hi
+
+
 def _converged(sol: ShootingSolution) -> bool:
     """False for the last iterate of a Newton that did not converge (:func:`~r3lib.indirect.solution.last_iterate`)."""
     return sol.verification.get("newton_converged", True)
@@ -172,8 +230,8 @@ def _failures(problem: Problem, sol: ShootingSolution) -> str:
 
 
 def arc_kinds(structure: Structure) -> list[tuple]:
-    """The structure's arcs without their times: (joint, kind, side) of each."""
-    return [(a.joint, a.kind, a.side) for a in structure.arcs]
+    """The structure's arcs and touch points without their times: (joint, kind, side) of each."""
+    return [(a.joint, a.kind, a.side) for a in structure.arcs] + [(s.joint, s.kind, s.side) for s in structure.touches]
 
 
 def shoot_and_update(problem: Problem, structure: Structure, guess, nodes: int = 15,

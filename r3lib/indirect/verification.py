@@ -52,7 +52,8 @@ SATURATED_RTOL = (1e-12, 1e-6)
 def control_modes(problem: Problem, traj: Trajectory, laws: list) -> tuple[np.ndarray, np.ndarray]:
     """Per dense point and joint the kind of control ('bang', 'stationary', 'velocity', 'angle',
     or '' at a clipped junction) and its side: a clipped control is 'bang' where it is on
-    its bound and 'stationary' where it is inside."""
+    its bound and 'stationary' where it is inside; a held joint's saturated control is 'bang' (its
+    switching function's sign is checked) and its holder's is 'holding'."""
     kinds = np.array([[cond.law_kind(laws[k][j]) for j in range(3)] for k in traj.interval], dtype=object)
     sides = np.array([[cond.law_side(laws[k][j]) for j in range(3)] for k in traj.interval], dtype=float)
     clip = kinds == "clip"
@@ -62,6 +63,7 @@ def control_modes(problem: Problem, traj: Trajectory, laws: list) -> tuple[np.nd
     kinds[clip & on_bound] = "bang"
     kinds[clip & inside] = "stationary"
     sides[clip] = np.sign(traj.u[clip])
+    kinds[kinds == "held"] = "bang"
     return kinds, sides
 
 
@@ -165,7 +167,7 @@ def verify(problem: Problem, layout: Layout, z: np.ndarray, traj: Trajectory,
     kinds, sides = control_modes(problem, traj, laws)
     x_end = traj.y[-1, : cond.NX]
     h_ref = -1.0 if problem.free_tf else float(np.mean(traj.H))
-    constrained = (kinds == "velocity") | (kinds == "angle")
+    constrained = np.array([[cond.constraint_kind(laws[k][j]) is not None for j in range(3)] for k in traj.interval])
     nus = z[layout.nus]
     jumps = np.r_[nus, cruise_jumps(layout, z)]  # every entry's nu, the cruise exits' too
     out = {

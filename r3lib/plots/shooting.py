@@ -26,6 +26,9 @@ ARC_STYLE = {
     ("clipped", 0): ("0.6", "clip law"),
     ("singular", 0): ("tab:green", r"singular $u_i$"),
     ("cruise", 0): ("tab:olive", r"cruise: $u_i$ by the second criterion"),
+    ("held", 1): ("gold", r"$\dot q_i = +\dot q_{i,max}$ held by $u_k$, $|u_i| = u_{max}$"),
+    ("held", -1): ("tab:gray", r"$\dot q_i = -\dot q_{i,max}$ held by $u_k$, $|u_i| = u_{max}$"),
+    ("holding", 0): ("tab:brown", r"holding: $u_i$ keeps $\ddot q_k = 0$"),
 }
 """Colour and legend label of each kind of arc (kind, side) in Fig. 4."""
 

@@ -18,7 +18,7 @@ J is tf for minimum time and J2 (at the fixed tf) for minimum energy; the column
 finite differences.
 
 ``active_share_qdj`` comes from the certified shooting structure (the lengths of
-joint j's velocity-bound arcs over tf; touch points count zero) or, for an
+joint j's velocity-bound and held arcs over tf; touch points count zero) or, for an
 uncertified maneuver, from the finest collocation: the grid intervals with
 |qd_j| within :data:`ACTIVE_TOL` of the bound at both ends; ``active_source``
 says which.
@@ -45,7 +45,7 @@ ACTIVE_TOL = 1e-5
 (IPOPT leaves active variables about 1e-7 inside; :func:`~r3lib.collocation.active_velocity_bounds`)."""
 
 _ARC_CODES = {"control-bound": "b", "velocity-bound": "v", "angle-bound": "a", "free": "f", "clipped": "c",
-              "singular": "s", "cruise": "r"}
+              "singular": "s", "cruise": "r", "held": "h", "holding": "k"}
 
 
 JOINT_SEPARATOR = " | "
@@ -55,7 +55,8 @@ JOINT_SEPARATOR = " | "
 def structure_text(structure: Structure) -> str:
     """The switching structure in one short text, per joint the arcs in time order:
     b bang (u on its bound), v velocity bound, a angle bound, f free, c clipped, s singular, r cruise
-    (free while another joint rides its velocity bound, :mod:`r3lib.indirect.cruise`), with the side
+    (free while another joint rides its velocity bound, :mod:`r3lib.indirect.cruise`), h held velocity
+    bound and k holding (:mod:`r3lib.indirect.held`), with the side
     (+ or -); a touch point of a velocity bound as ``t+`` / ``t-`` after its arc.
     E.g. ``1: b- v+ b+ | 2: b- v- b+ b- | 3: b+ v+ b- b+``."""
     parts = []
@@ -77,7 +78,7 @@ def joint_structures(text: str) -> list[str]:
 
 def shooting_active_shares(structure: Structure) -> list[float]:
     """Share of tf on which each joint's velocity bound is active, from a structure's arcs."""
-    return [sum(a.end - a.start for a in structure.joint_arcs(j) if a.kind == "velocity-bound") / structure.tf
+    return [sum(a.end - a.start for a in structure.joint_arcs(j) if a.kind in ("velocity-bound", "held")) / structure.tf
             for j in (1, 2, 3)]
 
 

@@ -1,0 +1,152 @@
+"""Held velocity bounds (r3lib.indirect.held): a joint on its velocity bound with its own control
+saturated, the bound kept by another joint's control.
+
+The control law is checked against the model (qdd_i = 0) and the minimum principle (dH/du_k = 0 of
+the holder); the junction conditions against the continuity of H that they are derived from (the
+jump of H computed from the arc functions, not from the formulas of the module); the structure's
+events; and a random maneuver of ``benchmarks/maneuvers.py`` whose minimum time has such an arc is
+certified and agrees with the independent Radau IIA collocation.
+"""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from r3lib.collocation.aligned import aligned_check
+from r3lib.errors import StructureError
+from r3lib.hybrid import solve
+from r3lib.indirect import conditions as cond
+from r3lib.indirect.structure import Arc, Structure
+from r3lib.model.robot import Robot
+from r3lib.problem import Problem
+
+PROBLEM = Problem(objective="time", load=11.83)
+
+
+def _random_y(rng, qd: dict) -> np.ndarray:
+    """y (14) with random q, qd, adjoints and the velocities ``qd`` (joint 0-based -> value) set."""
+    y = np.zeros(cond.NY)
+    y[:3] = rng.uniform(-1, 1, 3)
+    y[3:6] = rng.uniform(-1, 1, 3)
+    for j, v in qd.items():
+        y[3 + j] = v
+    y[6:12] = rng.uniform(-1, 1, 6)
+    return y
+
+
+def _qdd(y, u) -> np.ndarray:
+    return Robot(PROBLEM.load).qdd(y[:3], y[3:6], np.asarray(u, dtype=float).ravel())
+
+
+@pytest.mark.parametrize("law", [("bang+", "holding", "held+-"), ("velocity+", "holding", "held++"),
+                                 ("held-+", "bang-", "holding")])
+def test_held_law_keeps_the_bound_with_the_holders_control(law):
+    """u_i = +-u_max, qdd_i = 0 (and qdd of a riding joint), W~ = 0 for every control inside its bounds."""
+    held = next(i for i, e in enumerate(law) if e.startswith("held"))
+    bound = {"+": 1, "-": -1}[law[held][4]] * PROBLEM.qd_max[held]
+    af = cond.arc_functions(PROBLEM, law)
+    rng = np.random.default_rng(7)
+    for _ in range(5):
+        y = _random_y(rng, {held: bound} | {i: PROBLEM.qd_max[i] for i, e in enumerate(law) if e == "velocity+"})
+        u, _ = af.controls(y)
+        u = np.array(u).ravel()
+        assert u[held] == cond.law_side(law[held]) * PROBLEM.umax
+        constrained = [i for i, e in enumerate(law) if cond.constraint_kind(e)]
+        assert np.max(np.abs(_qdd(y, u)[constrained])) < 1e-10
+        inside = [i for i, e in enumerate(law) if e in ("holding", "velocity+")]
+        w_tilde = np.array(af.switching(y)[1]).ravel()
+        assert np.max(np.abs(w_tilde[inside])) < 1e-12
+
+
+def _hamiltonian_jump(law_before, law_after, y_minus, nu: float = 0.0, entering: int | None = None) -> float:
+    """H(t+) - H(t-) across a junction, the adjoints jumping by -nu grad S of joint ``entering``."""
+    y_plus = y_minus.copy()
+    if entering is not None:
+        y_plus[cond.NX : 2 * cond.NX] += np.array(cond.entry_jump("velocity", entering, y_minus[: cond.NX], nu)).ravel()
+    h = [float(cond.arc_functions(PROBLEM, law).hamiltonian(y)) for law, y in ((law_before, y_minus),
+                                                                                  (law_after, y_plus))]
+    return h[1] - h[0]
+
+
+def _eta(law, y, joint: int) -> float:
+    return float(cond.arc_functions(PROBLEM, law).controls(y)[1][joint])
+
+
+def test_handover_to_a_riding_holder_needs_eta_zero():
+    """Joint 3 held (u3 = -u_max) by joint 2; joint 2 reaches its own bound, joint 3 must leave its:
+    H jumps by -eta_3(t-) S_3^(1)(t+) for every nu of joint 2's entry, so H is continuous only where
+    eta_3(t-) = 0, the condition the BVP imposes (``held_junction``)."""
+    before, after = ("bang+", "holding", "held+-"), ("bang+", "velocity-", "bang-")
+    rng = np.random.default_rng(11)
+    for _ in range(3):
+        y = _random_y(rng, {1: -PROBLEM.qd_max[1], 2: PROBLEM.qd_max[2]})
+        nu = rng.uniform(0, 1)
+        u_plus = np.array(cond.arc_functions(PROBLEM, after).controls(y)[0]).ravel()
+        s1_plus = 2 * y[5] * _qdd(y, u_plus)[2]
+        jump = _hamiltonian_jump(before, after, y, nu, entering=1)
+        assert abs(jump - (-_eta(before, y, 2) * s1_plus)) < 1e-10 * max(1.0, abs(jump))
+        assert abs(jump) > 1e-6  # so the check above can fail: H is not continuous for free
+
+
+def test_held_entry_from_a_bang_arc_needs_the_holders_switching_function_zero():
+    """Joint 3 enters its bound with u3 = +u_max kept, joint 2 goes from bang to holding: H jumps by
+    W~_2(t-) (u2(t+) - u2(t-)), whatever nu is."""
+    before, after = ("velocity+", "bang-", "bang+"), ("velocity+", "holding", "held++")
+    rng = np.random.default_rng(5)
+    y = _random_y(rng, {0: PROBLEM.qd_max[0], 2: PROBLEM.qd_max[2]})
+    u_minus = np.array(cond.arc_functions(PROBLEM, before).controls(y)[0]).ravel()
+    u_plus = np.array(cond.arc_functions(PROBLEM, after).controls(y)[0]).ravel()
+    w_minus = float(cond.arc_functions(PROBLEM, before).switching(y)[1][1])
+    for nu in (0.0, 0.3):
+        jump = _hamiltonian_jump(before, after, y, nu, entering=2)
+        assert abs(jump - w_minus * (u_plus[1] - u_minus[1])) < 1e-10 * max(1.0, abs(jump))
+
+
+def _maneuver_structure(tf: float = 0.56) -> Structure:
+    """Maneuver 1's arcs in outline: joint 3 held by joint 2, which leaves its own bound to hold it."""
+    a = Arc
+    return Structure((a("control-bound", 1, 0, 0.1, -1), a("velocity-bound", 1, 0.1, 0.49, 1),
+                      a("control-bound", 1, 0.49, tf, 1),
+                      a("control-bound", 2, 0, 0.2, -1), a("velocity-bound", 2, 0.2, 0.31, -1),
+                      a("holding", 2, 0.31, 0.37, 0), a("control-bound", 2, 0.37, tf, -1),
+                      a("control-bound", 3, 0, 0.31, 1), a("held", 3, 0.31, 0.37, 1, 1, (False, True)),
+                      a("velocity-bound", 3, 0.37, 0.39, 1), a("control-bound", 3, 0.39, tf, -1)), tf)
+
+
+def test_events_of_a_held_arc():
+    """The held joint's entry (a handover: the holder's exit is not an event of its own) and release;
+    the holding arc's junctions are the held arc's; the laws on it are held++ and holding."""
+    structure = _maneuver_structure()
+    events = [(e.kind, e.joint, e.time) for e in structure.events]
+    assert ("entry", 3, 0.31) in events and ("release", 3, 0.37) in events
+    assert not [e for e in events if e[1] == 2 and e[2] in (0.31, 0.37)]
+    assert structure.law_at(0.34) == ("velocity+", "holding", "held++")
+    assert structure.holder(structure.arc_at(3, 0.34)) == 2
+
+
+def test_a_held_arc_needs_its_holding_arc():
+    arcs = [a for a in _maneuver_structure().arcs if a.joint != 2] + \
+        [Arc("control-bound", 2, 0, 0.2, -1), Arc("velocity-bound", 2, 0.2, 0.31, -1), Arc("control-bound", 2, 0.31, 0.56, 1)]
+    with pytest.raises(StructureError, match="holding"):
+        Structure(tuple(arcs), 0.56)
+    with pytest.raises(ValueError, match="control_side"):
+        Arc("held", 3, 0.31, 0.37, 1)
+
+
+MANEUVER = {"q0": [-0.378, 0.14, -1.892], "qf": [1.054, 0.107, -0.682], "load": 11.83}
+"""Maneuver 1 of ``benchmarks/maneuvers.py`` (seed 1): qd3 on its bound with u3 = +u_max over 58 ms,
+held by joint 2 (uncertified before r3lib 0.2.12: read as a singular arc of joint 2)."""
+
+
+@pytest.fixture(scope="module")
+def held_maneuver():
+    return solve(Problem(**MANEUVER), regularize=False)
+
+
+def test_held_maneuver_is_certified_and_agrees_with_radau(held_maneuver):
+    assert held_maneuver.certified, held_maneuver.reason
+    shooting = held_maneuver.result.shooting
+    kinds = {(a.joint, a.kind) for a in shooting.structure.arcs}
+    assert {(3, "held"), (2, "holding")} <= kinds
+    check = aligned_check(held_maneuver.problem, shooting, "radau")
+    assert check.agrees(), check.as_dict()
