@@ -150,3 +150,61 @@ def test_held_maneuver_is_certified_and_agrees_with_radau(held_maneuver):
     assert {(3, "held"), (2, "holding")} <= kinds
     check = aligned_check(held_maneuver.problem, shooting, "radau")
     assert check.agrees(), check.as_dict()
+
+
+def _synthetic(n: int = 41):
+    """A collocation-like solution: joint 3 on its upper velocity bound on grid points 10..30 with u3
+    = +u_max on 15..30, joint 2's control inside its bounds (ringing) there, joint 1 bang."""
+    from types import SimpleNamespace
+
+    t = np.linspace(0, 1, n)
+    x = np.zeros((n, 7))
+    x[10:31, 5] = 5.2
+    u = np.full((n, 3), 7.5)
+    u[10:15:2, 2] = 2.0  # the boundary control rings before it saturates
+    u[15:31, 1] = np.where(np.arange(15, 31) % 2, 6.0, 7.5)  # the holding control rings too
+    return SimpleNamespace(t=t, x=x, u=u, tf=1.0, switching_functions=lambda: np.ones((n, 3)),
+                           problem=SimpleNamespace(objective="time", qd_max=np.array([3.0, 1.5, 5.2]), q_max=None,
+                                                   umax=7.5))
+
+
+def test_reader_reads_a_held_arc_only_with_the_held_hypothesis():
+    from dataclasses import replace
+
+    from r3lib.indirect import Tolerances
+    from r3lib.indirect.held import held_runs
+
+    sol = _synthetic()
+    assert held_runs(sol, Tolerances()) == []
+    (run,) = held_runs(sol, replace(Tolerances(), held=True))
+    assert (run.first, run.last, run.joint, run.holder, run.side, run.control_side) == (15, 30, 3, 2, 1, 1)
+    sol.u[15:31:2, 0] = 0.0  # a second joint inside its bounds there: no single holder
+    assert held_runs(sol, replace(Tolerances(), held=True)) == []
+
+
+def test_held_figure_shades_the_held_arc(held_maneuver):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from r3lib.plots.held import held_figure, holding_gap
+
+    sh, col = held_maneuver.result.shooting, held_maneuver.finest
+    fig = held_figure(col.t, col.x, col.u, sh.trajectory.t, sh.trajectory.y, sh.trajectory.u, sh.structure,
+                      held_maneuver.problem.qd_max, held_maneuver.problem.umax)
+    assert sum(p.get_gid() == "held" for ax in fig.axes for p in ax.patches) == 4
+    assert sum(line.get_gid() == "pair-mean" for ax in fig.axes for line in ax.lines) == 2
+    assert holding_gap(col.t, col.u, sh.trajectory.t, sh.trajectory.u, sh.structure) < 0.1
+
+
+def test_sympy_derivation_of_the_held_junctions():
+    """Chapter 2's formulas: at a handover H jumps by -eta_i(t-) S_i^(1)(t+), at a held entry by
+    W_k(t-) (u_k+ - u_k-), both exactly (sympy), and eta_i makes the holder's W~_k vanish."""
+    import sympy as sp
+
+    from r3lib.indirect import symbolic
+
+    f = symbolic.held_bound_formulas()
+    assert f["handover_gap"] == 0 and f["entry_gap"] == 0
+    assert f["dH_handover"] != 0  # not continuous for free
+    assert "nu" not in {str(v) for v in f["dH_handover"].free_symbols}
+    assert isinstance(f["eta_held"], sp.Expr)

@@ -15,20 +15,28 @@ solution the controls inside their bounds have W~_k = dH/du_k = 0 and the satura
 W~_j u_j <= 0 (eq. 24).  On a held arc the unknowns u_k and eta_i solve qdd_i = 0 and W~_k = 0
 (:func:`~r3lib.indirect.conditions.solve_controls_given`, laws ``held+-`` ... and ``holding``),
 with eta_i >= 0 and W~_i u_i <= 0 checked by the verification.  Its junctions
-(:mod:`r3lib.indirect.bvp`):
+(:func:`held_junction`, called by :mod:`r3lib.indirect.bvp`), each the continuity of H:
 
-* *hold* (from a velocity-bound arc of joint i): u_i reaches its bound, u_i(t-) = +-u_max;
+* *hold* (from a velocity-bound arc of joint i): u_i reaches its bound, u_i(t-) = +-u_max; where
+  the controls switch instead (the arc's ``switched``, the linear program's optimum jumping to the
+  other vertex), W~_k(t-) = 0 of the holder, whose control leaves its bound;
 * *release* (back to it): the holder's control reaches its bound, u_k(t-) = +-u_max, the side of
-  its bang arc after it;
+  its bang arc after it; where the controls switch, W~_i(t-) = 0;
 * *entry* from a bang arc of joint i with the same control side: tangency and the jump of a velocity
   entry, and W~_k(t-) = 0, since u_k jumps there and H must stay continuous;
-* *exit* to such a bang arc: eta_i(t-) = 0, as at every exit.
+* *exit* to such a bang arc: eta_i(t-) = 0, as at every exit;
+* *handovers*: where qd_i reaches its bound while the holder rides its own, the holder must leave
+  it (the entry of i with eta_k(t-) = 0 instead of W~_k(t-) = 0); where the holder reaches its own
+  bound, joint i must leave its (the entry of k with eta_i(t-) = 0): H jumps by -eta S^(1)(t+)
+  of the joint that leaves (:func:`r3lib.indirect.symbolic.held_bound_formulas`).
 
 **Reading it** (:func:`held_runs`): a velocity-bound run of joint i on which u_i is saturated, with
 one sign, at :data:`HELD_POINTS` or more consecutive grid points, while exactly one other joint is
 off its state constraints there (but at its ends: a handover) with its control inside its bounds
 at half the points or more
-(the collocation's holding control rings, as a boundary control does, Remark 4).
+(the collocation's holding control rings, as a boundary control does, Remark 4).  A hold or release
+counts as a switch of the controls where the mean of the holder's first (last) two holding values
+does not lie on the side of its bang arc next to it, half way to its bound or more.
 """
 from __future__ import annotations
 
@@ -71,19 +79,16 @@ def held_runs(sol, tol: Tolerances) -> list[HeldRun]:
         return []
     u = sol.u
     sat = np.where(np.abs(u) >= problem.umax * (1 - tol.control), np.sign(u), 0).astype(int)
-    runs = [[(a, b, s) for a, b, s in constrained_runs(sol.x[:, 3 + j], problem.qd_max[j], tol, f"qd{j + 1}", sol.t,
-                                                       touches=True) if b > a] for j in range(3)]
-    on = np.zeros(sat.shape, dtype=bool)
-    for j in range(3):
-        for a, b, _ in runs[j]:
-            on[a : b + 1, j] = True
-    if problem.q_max is not None:
+    on = np.zeros(sat.shape, dtype=bool)  # a joint on a state constraint
+    runs = {}
+    for offset, bound, name in [(3, problem.qd_max, "qd")] + ([(0, problem.q_max, "q")] if problem.q_max is not None else []):
         for j in range(3):
-            for a, b, _ in constrained_runs(sol.x[:, j], problem.q_max[j], tol, f"q{j + 1}", sol.t, touches=True):
+            runs[name, j] = constrained_runs(sol.x[:, offset + j], bound[j], tol, f"{name}{j + 1}", sol.t, touches=True)
+            for a, b, _ in runs[name, j]:
                 on[a : b + 1, j] = True
     out = []
     for j in range(3):
-        for a, b, side in runs[j]:
+        for a, b, side in (r for r in runs["qd", j] if r[1] > r[0]):
             out += _held_parts(u, sat, on, j, a, b, side)
     return sorted(out, key=lambda r: r.first)
 

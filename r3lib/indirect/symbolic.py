@@ -30,6 +30,15 @@ def junction_conditions_text() -> list[tuple[str, str]]:
          "q_i(t_1) = +-q_i,max;  qd_i(t_1) = 0;  W~_i(t_1-) = 0;  lambda(t_1+) = lambda(t_1-) - nu_1 dS_i/dx "
          "- nu_2 dS_i^(1)/dx, nu_1, nu_2 >= 0, then nu_2 = eta_i(t_1+)"),
         ("exit of q_i from its bound at t_2 (second order, into a bang arc)", "eta_i(t_2-) = 0;  lambda continuous"),
+        ("hold: u_i reaches +-u_max on qd_i's bound, joint k takes the bound over",
+         "u_i(t-) = +-u_max; where the controls switch instead, W~_k(t-) = 0"),
+        ("release: the holder's u_k reaches +-u_max", "u_k(t-) = +-u_max; where the controls switch instead, "
+         "W~_i(t-) = 0"),
+        ("entry of qd_i into a held arc (u_i stays on its bound)",
+         "as an entry, with W~_k(t_e-) = 0 of the holder k instead of W~_i (eta_k(t_e-) = 0 where k leaves its "
+         "own bound there: a handover)"),
+        ("exit of qd_i from a held arc", "eta_i(t_x-) = 0 (also where the holder reaches its own bound there: a "
+         "handover)"),
         ("t = 0", "x(0) = x0"),
         ("t = tf", "x(tf) = xf;  H(tf) = -1 for the free final time (eq. 25)"),
     ]
@@ -106,6 +115,43 @@ def boundary_arc_formulas() -> dict:
             "jump": sp.simplify(lam_plus - lam), "u_boundary": u_bound, "dH": dh,
             "W_minus": lv * b, "eta_plus": sp.simplify(eta_plus), "nu1": nu1, "nu2": nu2,
             "u_minus": u_m, "u_plus": u_p, "symbols": (q, qd, qmax, a, b)}
+
+
+def held_bound_formulas() -> dict:
+    """The junctions of a held velocity bound (:mod:`r3lib.indirect.held`) for two coupled joints
+    i (held, u_i = ubar on its bound) and k (holding), qdd = a + B u, minimum time, by sympy.
+
+    *Handover*: joint k reaches its own velocity bound while it holds qd_i; after it u_k is k's
+    boundary control, u_i stays ubar and lambda_qd_k jumps by -2 nu qd_k.  H(t+) - H(t-) is
+    ``dH_handover``, which equals -eta_i(t-) S_i^(1)(t+) (``handover_claim``): H is continuous
+    only if eta_i(t-) = 0.  *Entry* of joint i into a held arc from a bang arc (u_i = ubar kept,
+    u_k from its bang value ukbar to the holding control, lambda_qd_i jumping): ``dH_entry`` =
+    W_k(t-) (u_k+ - ukbar), so W~_k(t-) = 0.  Both are independent of nu."""
+    import sympy as sp
+
+    a_i, a_k, b_ii, b_ik, b_ki, b_kk, l_i, l_k, c_i, c_k, ubar, ukbar, nu, eta, u_k = sp.symbols(
+        "a_i a_k b_ii b_ik b_ki b_kk lambda_qdot_i lambda_qdot_k qdot_i qdot_k ubar ukbar nu eta_i u_k", real=True)
+    a, b = sp.Matrix([a_i, a_k]), sp.Matrix([[b_ii, b_ik], [b_ki, b_kk]])
+    lam = sp.Matrix([l_i, l_k])
+
+    def qdd(uk):
+        return a + b * sp.Matrix([ubar, uk])
+
+    def h(lam_, uk, eta_, joint):  # lambda_qd^T qdd + eta S^(1)_joint (the lambda_q^T qd part is continuous)
+        return (lam_.T * qdd(uk))[0] + eta_ * 2 * (c_i, c_k)[joint] * qdd(uk)[joint]
+
+    holding = sp.solve(qdd(u_k)[0], u_k)[0]  # keeps qdd_i = 0
+    eta_held = sp.solve(sp.diff(h(lam, u_k, eta, 0), u_k).subs(u_k, holding), eta)[0]  # W~_k = 0
+    boundary_k = sp.solve(qdd(u_k)[1], u_k)[0]  # k's own boundary control: qdd_k = 0
+    lam_k_jump = lam + sp.Matrix([0, -2 * nu * c_k])
+    dh_handover = sp.simplify(h(lam_k_jump, boundary_k, 0, 1) - h(lam, holding, eta_held, 0))
+    claim = -eta_held * 2 * c_i * qdd(boundary_k)[0]
+    lam_i_jump = lam + sp.Matrix([-2 * nu * c_i, 0])
+    dh_entry = sp.simplify(h(lam_i_jump, holding, eta_held, 0) - h(lam, ukbar, 0, 0))
+    w_k = (lam.T * b)[1]
+    return {"holding_control": holding, "eta_held": sp.simplify(eta_held), "dH_handover": dh_handover,
+            "handover_claim": claim, "handover_gap": sp.simplify(dh_handover - claim),
+            "dH_entry": dh_entry, "W_k_minus": w_k, "entry_gap": sp.simplify(dh_entry - w_k * (holding - ukbar))}
 
 
 # --------------------------------------------------------------------------
