@@ -129,3 +129,35 @@ def test_a_rejected_solution_with_two_coinciding_junctions_is_a_structure_error_
     assert not any("internal error" in a for a in outcome.attempts), outcome.reason
     if outcome.certified:
         assert outcome.tf == pytest.approx(1.112788078495148, abs=1e-9)
+
+
+def _fake_trial(excess_at: float, switch: float = 0.5):
+    """A rejected trial whose qd2 exceeds its bound (1.5 rad/s) by up to 0.4 % around ``excess_at``,
+    on joint 2's bang arcs that switch at ``switch``."""
+    from types import SimpleNamespace
+
+    from r3lib.indirect.structure import Arc, Structure
+
+    tf = 1.0
+    arcs = [Arc("control-bound", 1, 0, tf, 1), Arc("control-bound", 3, 0, tf, -1),
+            Arc("control-bound", 2, 0, switch, 1), Arc("control-bound", 2, switch, tf, -1)]
+    t = np.linspace(0, tf, 2001)
+    y = np.zeros((len(t), 14))
+    y[:, 4] = 1.5 * np.maximum(1 + 0.004 - 40 * np.abs(t - excess_at), 0.0)
+    u = np.full((len(t), 3), 7.0)
+    problem = Problem(objective="time")
+    return SimpleNamespace(problem=problem, trajectory=SimpleNamespace(t=t, y=y, u=u), structure=Structure(tuple(arcs), tf))
+
+
+def test_with_touch_adds_a_touch_point_or_a_short_arc_across_a_switch():
+    from r3lib.indirect.structure_update import with_touch
+
+    inside = with_touch(_fake_trial(0.3))
+    assert [(s.joint, s.side, s.kind) for s in inside.touches] == [(2, 1, "velocity")]
+    assert abs(inside.touches[0].time - 0.3) < 1e-3
+    across = with_touch(_fake_trial(0.5))
+    arc = next(a for a in across.joint_arcs(2) if a.kind == "velocity-bound")
+    assert abs(arc.start - (0.5 - 1e-4)) < 2e-6 and abs(arc.end - (0.5 + 1e-4)) < 2e-6 and not across.touches
+    far = _fake_trial(0.3)
+    far.trajectory.y[:, 4] *= 1.05  # 5 % beyond the bound: no touch point
+    assert with_touch(far) is None
