@@ -356,17 +356,23 @@ def _attempt(problem: Problem, sols: list, tol: Tolerances, nodes: int, options:
 def _paper_collocations(problem: Problem, grids, attempts: list) -> list[CollocationSolution]:
     """The collocations on ``grids``, each warm-started from the last one that converged; a grid on
     which IPOPT does not converge is skipped and named in ``attempts``.  Raises ConvergenceError
-    when none converges, and InfeasibleProblemError (bad input) at once."""
-    sols = []
+    when none converges, and InfeasibleProblemError (bad input) where IPOPT finds no feasible point
+    on two grids in a row (on the coarsest grid alone that happens to feasible problems: a maneuver
+    of chapter 7's sweep, from q3 = 2.674 near its bound, on 7 points)."""
+    sols, infeasible = [], None
     for grid in grids:
         try:
             sols.append(solve_collocation(problem, grid, guess=sols[-1] if sols else None))
-        except InfeasibleProblemError:
-            raise
+            infeasible = None
+        except InfeasibleProblemError as err:
+            if infeasible is not None:
+                raise err from infeasible
+            infeasible = err
+            attempts.append(f"collocation on {grid} points skipped: {err}")
         except ConvergenceError as err:
             attempts.append(f"collocation on {grid} points skipped: {err}")
     if not sols:
-        raise ConvergenceError("no collocation converged: " + "; ".join(attempts))
+        raise infeasible or ConvergenceError("no collocation converged: " + "; ".join(attempts))
     return sols
 
 

@@ -49,6 +49,30 @@ def test_a_paper_grid_that_does_not_converge_is_skipped(monkeypatch):
     assert any("collocation on 47 points skipped" in a for a in outcome.attempts)
 
 
+def test_ipopt_infeasible_on_one_grid_only_is_skipped_and_on_two_in_a_row_is_bad_input(monkeypatch):
+    """IPOPT's infeasibility on the 7-point grid alone (a maneuver of chapter 7's sweep, feasible on 13
+    points and finer) skips that grid; on two grids in a row it is an infeasible problem."""
+    import r3lib.hybrid as hy
+    from r3lib.collocation import InfeasibleProblemError
+
+    real = hy.solve_collocation
+
+    def infeasible_on(grids):
+        def fake(problem, grid, **kw):
+            if grid in grids:
+                raise InfeasibleProblemError(f"IPOPT found no feasible point on {grid} grid points")
+            return real(problem, grid, **kw)
+        return fake
+
+    attempts = []
+    monkeypatch.setattr(hy, "solve_collocation", infeasible_on({7}))
+    sols = hy._paper_collocations(hy.Problem(), (7, 13, 21), attempts)
+    assert [s.stats.grid for s in sols] == [13, 21] and "collocation on 7 points skipped" in attempts[0]
+    monkeypatch.setattr(hy, "solve_collocation", infeasible_on({7, 13}))
+    with pytest.raises(InfeasibleProblemError, match="13 grid points"):
+        hy._paper_collocations(hy.Problem(), (7, 13, 21), [])
+
+
 def test_the_obstacle_of_an_uncertified_outcome_is_the_arc_finding_and_the_first_singular_refusal():
     from r3lib.hybrid import NOT_SHRINKING, Outcome
 
