@@ -50,8 +50,8 @@ def _cross_check_residual(problem: Problem, structure: Structure) -> tuple[ca.Fu
     if len(laws) != n_entries + 2 * n_touches + n_holds + cond.NX:
         raise StructureError(
             f"the state equations alone do not fix the times of this structure: {len(laws)} interval lengths "
-            f"against {n_entries} entry tangencies + {2 * n_touches} touch conditions + {n_holds} held-bound "
-            "junctions + 6 terminal conditions"
+            f"against {n_entries} entry tangencies + {2 * n_touches} touch conditions + "
+            + (f"{n_holds} held-bound junctions + " if n_holds else "") + "6 terminal conditions"
         )
     lengths = ca.MX.sym("T", len(laws))
     zz = ca.DM(np.r_[problem.x0[: cond.NX], 0, 0])
