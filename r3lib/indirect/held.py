@@ -158,9 +158,9 @@ def check_held_event(problem: Problem, structure: Structure, e: Event) -> None:
     and at an entry from (exit to) a bang arc the same control side on both sides."""
     held = e.after if e.after.kind == "held" else e.before
     other = e.before if held is e.after else e.after
-    holder = structure.holder(held)
-    arcs = structure.joint_arcs(holder)
-    k = next(n for n, a in enumerate(arcs) if a.kind == "holding" and abs(a.start - held.start) <= 1e-12)
+    holding = structure.holding_arc(held)
+    holder, arcs = holding.joint, structure.joint_arcs(holding.joint)
+    k = arcs.index(holding)
     neighbours = arcs[max(k - 1, 0) : k] + arcs[k + 1 : k + 2]
     problems = (["it needs minimum time"] if problem.objective != "time" else []) + \
         ([f"its holder, joint {holder}, is not on bang, singular or velocity-bound arcs next to it"]

@@ -201,10 +201,14 @@ class Structure:
                                      "needs exactly one " + ("holding" if arc.kind == "held" else "held") +
                                      " arc of another joint over the same interval")
 
+    def holding_arc(self, arc: Arc) -> Arc:
+        """The holding arc of another joint that spans the held ``arc``."""
+        return next(b for b in self.arcs if b.kind == "holding" and b.joint != arc.joint
+                    and abs(b.start - arc.start) <= 1e-12 * max(1.0, self.tf))
+
     def holder(self, arc: Arc) -> int:
         """The joint (1..3) whose holding arc spans the held ``arc``."""
-        return next(b.joint for b in self.arcs if b.kind == "holding" and b.joint != arc.joint
-                    and abs(b.start - arc.start) <= 1e-12 * max(1.0, self.tf))
+        return self.holding_arc(arc).joint
 
     def arc_at(self, joint: int, t: float) -> Arc:
         """The arc of ``joint`` that contains t (at a junction the later one)."""
