@@ -11,7 +11,7 @@ CHAPTERS := $(sort $(wildcard book/[0-9]*.md)) book/appendix_benchmark.md book/i
 MATHJAX_VERSION := 3.2.2
 MATHJAX := _mathjax/mathjax/tex-chtml.js
 
-.PHONY: venv book test unit notebooks readme benchmark clean browser-test chromium
+.PHONY: venv book stored-book test unit notebooks readme benchmark clean browser-test chromium
 
 venv: $(STAMP)
 
@@ -26,6 +26,12 @@ $(STAMP): environment.txt pyproject.toml
 book: venv $(MATHJAX)
 	$(BIN)/jupyter-book build . -W -n --keep-going
 
+# The same book from the outputs stored in the paired .ipynb files, executing nothing: for CI, after
+# `make test`, whose nbval run has just executed every chapter and compared its outputs with these.
+stored-book: venv $(MATHJAX)
+	$(BIN)/python .ci/stored_config.py _config.yml > _config_stored.yml
+	$(BIN)/jupyter-book build . --config _config_stored.yml -W -n --keep-going
+
 # A local MathJax (npm registry), so that the formulas render without internet access.
 $(MATHJAX):
 	rm -rf .mathjax _mathjax
@@ -33,8 +39,10 @@ $(MATHJAX):
 	mkdir -p _mathjax
 	cp -r .mathjax/node_modules/mathjax/es5 _mathjax/mathjax
 
-# Build the book, then load every page in headless chromium and check formulas, images, animation.
-browser-test: book chromium
+# Build the book (BOOK=stored-book: from the stored outputs), then load every page in headless
+# chromium and check formulas, images, animation.
+BOOK ?= book
+browser-test: $(BOOK) chromium
 	$(BIN)/python tests/browser_check.py _build/html --chromium $(CHROMIUM)
 
 # Debian's chromium, installed where missing (needs root, as in CI).
