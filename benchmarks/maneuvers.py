@@ -14,6 +14,9 @@ motion (on cruises, where IPOPT does not converge there, with the controls made 
 tf + 1e-6 int sum u^2), and within that of an independent transcription on such a mesh, Radau IIA
 with its bounds at every collocation point (tf on 80 elements, and its change from 40).
 
+It also reports which minimum-time collocations meet an angle bound (issue 11), and how many of
+those are certified.
+
 Where minimum time is not certified, the outcome also holds the regularized problem (epsilon =
 1e-3, :data:`r3lib.hybrid.REGULARIZATION_EPSILON`); the report counts how many of those are
 certified and how wide their brackets of t_min are.
@@ -36,7 +39,7 @@ import numpy as np
 from r3lib.collocation import solve_collocation
 from r3lib.collocation.aligned import AlignedCheck, aligned_check
 from r3lib.errors import ConvergenceError
-from r3lib.hybrid import singular_attempts, solve
+from r3lib.hybrid import PAPER_GRIDS, _paper_collocations, singular_attempts, solve
 from r3lib.model import Q_MAX
 from r3lib.problem import Problem
 
@@ -96,14 +99,15 @@ def classify(certified: bool, reason: str | None) -> str:
     return next((label for label, phrase in REASONS if phrase in last), "other: " + last[:60])
 
 
-def run_one(m: dict, objective: str, tf: float | None) -> dict:
+def run_one(m: dict, objective: str, tf: float | None, fields=lambda outcome: {}) -> dict:
+    """The row of maneuver ``m``: its outcome class, tf, reason; ``fields(outcome)`` adds more."""
     problem = Problem(m["q0"], m["qf"], objective=objective, tf=tf, load=m["load"], umax=m["umax"])
     start = time.perf_counter()
     try:
         outcome = solve(problem)
         row = {"class": classify(outcome.certified, outcome.reason), "tf": outcome.tf, "certified": outcome.certified,
                "collocation_tf": float(outcome.finest.tf),
-               "objective_value": outcome.objective, "reason": outcome.reason}
+               "objective_value": outcome.objective, "reason": outcome.reason, **fields(outcome)}
         if outcome.regularized is not None:
             reg = outcome.as_dict()["regularized"]
             row.update(regularized_certified=reg["certified"], t_min_bracket=reg.get("t_min_bracket"),
@@ -111,6 +115,26 @@ def run_one(m: dict, objective: str, tf: float | None) -> dict:
     except (ConvergenceError, ValueError) as err:
         row = {"class": f"no result: {type(err).__name__}", "certified": False, "reason": str(err)}
     return {**m, "objective": objective, "seconds": time.perf_counter() - start, **row}
+
+
+ANGLE_CONTACT = 1e-4
+"""A collocation meets an angle bound where |q_i| >= q_i,max - ANGLE_CONTACT at a grid point (rad)."""
+
+
+def angle_contact(m: dict) -> list[int]:
+    """The joints (1-based) whose angle bound maneuver ``m``'s finest paper-grid collocation of
+    minimum time meets (the grids solved again: each takes a second or less)."""
+    problem = Problem(m["q0"], m["qf"], load=m["load"], umax=m["umax"])
+    q = np.asarray(_paper_collocations(problem, PAPER_GRIDS, [])[-1].x)[:, :3]
+    margin = (np.asarray(Q_MAX) - np.abs(q)).min(axis=0)
+    return [j + 1 for j in range(3) if margin[j] < ANGLE_CONTACT]
+
+
+def with_angle_contact(row: dict) -> dict:
+    """A minimum-time row with ``angle_contact``, the joints of :func:`angle_contact`."""
+    if row["objective"] != "time" or "angle_contact" in row:
+        return row
+    return {**row, "angle_contact": angle_contact(row)}
 
 
 UNIFORM_GRIDS = (81, 161)
@@ -175,15 +199,21 @@ def load(path: Path) -> dict:
     return done
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--count", type=int, default=60)
+def arguments_and_results(doc: str, count: int, out: str) -> tuple[argparse.Namespace, Path, dict]:
+    """A benchmark script's arguments ``--count``, ``--seed`` and ``--out`` (defaults ``count`` and
+    ``out``), its results file ``OUT/results.jsonl`` and the rows already in it (:func:`load`)."""
+    parser = argparse.ArgumentParser(description=doc.splitlines()[0])
+    parser.add_argument("--count", type=int, default=count)
     parser.add_argument("--seed", type=int, default=1)
-    parser.add_argument("--out", type=Path, default=Path("benchmarks/out/maneuvers"))
+    parser.add_argument("--out", type=Path, default=Path(out))
     args = parser.parse_args()
     args.out.mkdir(parents=True, exist_ok=True)
     path = args.out / "results.jsonl"
-    done = load(path)
+    return args, path, load(path)
+
+
+def main() -> None:
+    args, path, done = arguments_and_results(__doc__, 60, "benchmarks/out/maneuvers")
     rows = []
     for k, m in enumerate(maneuvers(args.count, args.seed)):
         key = json.dumps([m["q0"], m["qf"], m["load"], m["umax"]])
@@ -200,7 +230,7 @@ def main() -> None:
             rows.append(done[(key, objective)])
     checked = []
     for row in rows:
-        checked.append(with_aligned_errors(with_uniform_error(row)))
+        checked.append(with_aligned_errors(with_uniform_error(with_angle_contact(row))))
         if checked[-1] != row:  # keep each check at once: rewrite the file with it (atomically)
             done[_key(row)] = checked[-1]
             tmp = path.with_suffix(".tmp")
@@ -221,6 +251,12 @@ def report(rows: list[dict]) -> None:
         gaps = [abs(r["collocation_tf"] - r["tf"]) / r["tf"] for r in mine if r["certified"] and objective == "time"]
         if gaps:
             print(f"largest relative gap certified tf vs finest collocation: {max(gaps):.2e}")
+        contact = [r for r in mine if r.get("angle_contact")]
+        if objective == "time":
+            print(f"collocation meets an angle bound: {len(contact)} maneuvers, "
+                  f"{sum(r['certified'] for r in contact)} certified"
+                  + "".join(f"; {k} (joints {r['angle_contact']}): {r['class']}"
+                            for k, r in enumerate(mine) if r.get("angle_contact") and not r["certified"]))
         judged = [r for r in mine if r["certified"] and "uniform_error" in r]
         if judged:
             within = sum(abs(r["uniform_tf"] - r["tf"]) <= r["uniform_error"] for r in judged)

@@ -135,6 +135,31 @@ def test_singular_arc_figure_shades_the_singular_arcs():
     assert sum(line.get_gid() == "shooting" for ax in fig.axes for line in ax.lines) == 3
 
 
+def test_split_singular_figure_shades_the_bang_arcs_inside_the_rejected_singular_arcs():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from types import SimpleNamespace
+
+    from r3lib.plots.singular import split_singular_figure
+
+    tf = 0.5
+    others = [Arc("control-bound", 2, 0, 0.15, -1), Arc("control-bound", 2, 0.15, tf, 1),
+              Arc("control-bound", 3, 0, 0.3, 1), Arc("control-bound", 3, 0.3, tf, -1)]
+    through = [Arc("control-bound", 1, 0, 0.1, 1), Arc("singular", 1, 0.1, 0.2, 0), Arc("control-bound", 1, 0.2, tf, -1)]
+    split = [through[0], Arc("singular", 1, 0.1, 0.14, 0), Arc("control-bound", 1, 0.14, 0.16, 1),
+             Arc("singular", 1, 0.16, 0.2, 0), through[2]]
+    t = np.linspace(0, tf, 50)
+    trajectory = SimpleNamespace(t=t, u=np.ones((50, 3)), W_tilde=np.ones((50, 3)) * 1e-3)
+    rejected, certified = (SimpleNamespace(structure=Structure(tuple(arcs + others), tf), trajectory=trajectory)
+                           for arcs in (through, split))
+    fig = split_singular_figure(rejected, certified, 1)
+    gids = [[a.get_gid() for a in ax.patches + ax.lines] for ax in fig.axes]
+    assert all(g.count("split") == 1 and g.count("junction") == 1 for g in gids)  # bang arc, and joint 2's switch
+    assert all(g.count("rejected") == g.count("certified") == 1 for g in gids)
+    assert fig.axes[0].patches[0].get_x() == pytest.approx(0.14)
+
+
 def test_a_failed_integration_prints_nothing(capfd):
     """CasADi prints the inputs of an integrator that fails inside an MX function; Newton's
     evaluations silence it (stdout carries the CLI's JSON)."""

@@ -161,3 +161,43 @@ def test_with_touch_adds_a_touch_point_or_a_short_arc_across_a_switch():
     far = _fake_trial(0.3)
     far.trajectory.y[:, 4] *= 1.05  # 5 % beyond the bound: no touch point
     assert with_touch(far) is None
+
+
+def _singular_trial(slope_after: float, singular_switching: float = 1e-3):
+    """A rejected trial with joint 1 singular on [0.2, 0.7] and joint 2 switching at 0.4, where
+    dW~_1/dt goes from 0 to ``slope_after`` at that switch (W~_1 drifts off zero after it)."""
+    from types import SimpleNamespace
+
+    from r3lib.indirect.structure import Arc, Structure
+
+    tf = 1.0
+    arcs = [Arc("control-bound", 1, 0, 0.2, 1), Arc("singular", 1, 0.2, 0.7, 0), Arc("control-bound", 1, 0.7, tf, -1),
+            Arc("control-bound", 2, 0, 0.4, 1), Arc("control-bound", 2, 0.4, tf, -1), Arc("control-bound", 3, 0, tf, 1)]
+    structure = Structure(tuple(arcs), tf)
+    t = np.linspace(0, tf, 2001)
+    events = np.array([e.time for e in structure.events])
+    w = np.zeros((len(t), 3))
+    w[:, 0] = np.where((t > 0.4) & (t < 0.7), slope_after * (t - 0.4), 0.0) + np.where(t < 0.2, 0.2 - t, 0.0)
+    trajectory = SimpleNamespace(t=t, W_tilde=w, interval=np.searchsorted(events, t, side="right"))
+    return SimpleNamespace(problem=Problem(objective="time"), trajectory=trajectory, structure=structure,
+                           verification={"singular_switching": singular_switching})
+
+
+@pytest.mark.parametrize("slope, side", [(0.05, 1), (-0.05, -1)])
+def test_with_split_singular_puts_a_bang_arc_across_a_junction_where_dW_dt_jumps(slope, side):
+    from r3lib.indirect.structure_update import SPLIT_HALF_WIDTH, with_split_singular
+
+    split = with_split_singular(_singular_trial(slope))
+    kinds = [(a.kind, a.side) for a in split.joint_arcs(1)]
+    assert kinds == [("control-bound", 1), ("singular", 0), ("control-bound", side), ("singular", 0),
+                     ("control-bound", -1)]
+    bang = split.joint_arcs(1)[2]
+    assert bang.start == pytest.approx(0.4 - SPLIT_HALF_WIDTH) and bang.end == pytest.approx(0.4 + SPLIT_HALF_WIDTH)
+    assert split.joint_arcs(2) == _singular_trial(slope).structure.joint_arcs(2)
+
+
+def test_with_split_singular_leaves_a_structure_whose_singular_arcs_verify_or_whose_slope_is_continuous():
+    from r3lib.indirect.structure_update import with_split_singular
+
+    assert with_split_singular(_singular_trial(0.05, singular_switching=1e-10)) is None  # W~_1 = 0 verified
+    assert with_split_singular(_singular_trial(1e-9)) is None  # no jump of dW~_1/dt beyond the noise

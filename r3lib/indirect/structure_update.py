@@ -142,7 +142,7 @@ def verified(problem: Problem, trial: ShootingSolution, nodes: int, options: New
         if trial.certified:
             return trial
         try:
-            structure = with_touch(trial) or read_structure(trajectory_sample(trial), tol)
+            structure = with_touch(trial) or with_split_singular(trial) or read_structure(trajectory_sample(trial), tol)
         except StructureError as err:
             failed.append(f"the structure cannot be read again from it: {err}")
             break
@@ -202,6 +202,64 @@ def with_touch(trial: ShootingSolution) -> Structure | None:
         return Structure(tuple(arcs), structure.tf, structure.objective, touches=structure.touches)
     except (StructureError, ValueError):
         return None
+
+
+SPLIT_HALF_WIDTH = 0.0075
+"""Half the length of the bang arc that :func:`with_split_singular` puts across a junction, as a
+share of tf (Newton then finds its ends: 0.005 s each side of the junctions of maneuver 27 of
+``benchmarks/maneuvers.py``, tf = 0.786 s)."""
+
+SPLIT_SLOPE = 1e-3
+"""The jump of dW~_s/dt at another joint's junction, relative to max |W~_s| / tf, above which
+:func:`with_split_singular` splits the singular arc of joint s there (a junction that leaves
+dW~_s/dt continuous changes it by the integration error only)."""
+
+
+def with_split_singular(trial: ShootingSolution) -> Structure | None:
+    """The trial's structure with each singular arc split by a short bang arc across the junctions
+    of other joints inside it at which dW~_s/dt jumps (minimum time, where the trial fails the
+    singular arcs' check W~_s = 0); else None.
+
+    On a singular arc of joint s, W~_s = dW~_s/dt = 0 (the singular control keeps d2W~_s/dt2 = 0).
+    At the entry or exit of another joint's velocity bound the multiplier eta of that bound enters or
+    leaves W~_s, and dW~_s/dt jumps by a term in deta/dt: the singular arc cannot go on through such
+    a junction, and W~_s drifts away from zero after it.  The bang arc's side is the sign of the
+    jump; its ends are Newton's to find (:data:`SPLIT_HALF_WIDTH`)."""
+    problem, traj, structure = trial.problem, trial.trajectory, trial.structure
+    if problem.objective != "time" or trial.verification.get("singular_switching", 0.0) <= \
+            VERIFICATION_TOLERANCES["singular_switching"]:
+        return None
+    arcs, half = list(structure.arcs), SPLIT_HALF_WIDTH * structure.tf
+    for n, event in enumerate(structure.events):
+        arc = next((a for a in arcs if a.kind == "singular" and a.joint != event.joint
+                    and a.start + half < event.time < a.end - half), None)
+        side = None if arc is None else _slope_jump_side(traj, arc.joint - 1, n, structure.tf)
+        if side is not None:
+            arcs.remove(arc)
+            arcs += [replace(arc, end=event.time - half), Arc("control-bound", arc.joint, event.time - half,
+                                                              event.time + half, side),
+                     replace(arc, start=event.time + half)]
+    if len(arcs) == len(structure.arcs):
+        return None
+    try:
+        return Structure(tuple(arcs), structure.tf, structure.objective, touches=structure.touches)
+    except (StructureError, ValueError):
+        return None
+
+
+def _slope_jump_side(traj, s: int, n: int, tf: float) -> int | None:
+    """The sign of the jump of dW~_s/dt at event n (from straight lines through the last and the
+    first 4 samples of the intervals before and after it), or None where it is below
+    :data:`SPLIT_SLOPE`."""
+    w = traj.W_tilde[:, s]
+    slopes = []
+    for interval, part in ((n, slice(-4, None)), (n + 1, slice(None, 4))):
+        rows = np.flatnonzero(traj.interval == interval)[part]
+        if len(rows) < 2:
+            return None
+        slopes.append(np.polyfit(traj.t[rows], w[rows], 1)[0])
+    jump = slopes[1] - slopes[0]
+    return int(np.sign(jump)) if abs(jump) * tf > SPLIT_SLOPE * (np.max(np.abs(w)) or 1.0) else None
 
 
 def _crossing(t: np.ndarray, r: np.ndarray, m: int, n: int) -> float:

@@ -43,3 +43,35 @@ def singular_arc_figure(colloc_t: np.ndarray, colloc_u: np.ndarray, t: np.ndarra
         bottom.set_xlabel("t [s]")
     axes[0, 0].legend(loc="lower left", fontsize=8)
     return fig
+
+
+def split_singular_figure(rejected, certified, joint: int) -> Figure:
+    """A singular arc of ``joint`` through other joints' junctions: the rejected shooting solution
+    (one singular arc across them) against the certified one (split by short bang arcs,
+    :func:`r3lib.indirect.structure_update.with_split_singular`).  Top: u_joint of both [V], the
+    certified bang arcs inside the rejected singular arcs shaded (gid ``"split"``); bottom:
+    |W~_joint| of both on a log scale, the other joints' junctions inside the rejected singular arcs
+    dotted (gid ``"junction"``).  Lines carry the gids ``"rejected"`` and ``"certified"``.
+
+    ``rejected``, ``certified``: shooting solutions (``trajectory`` and ``structure``)."""
+    fig = Figure(figsize=(9, 5.4), layout="constrained")
+    top, bottom = fig.subplots(2, 1, sharex=True)
+    singular = [a for a in rejected.structure.joint_arcs(joint) if a.kind == "singular"]
+    for arc in certified.structure.joint_arcs(joint):
+        if arc.kind == "control-bound" and any(s.start < arc.start and arc.end < s.end for s in singular):
+            for ax in (top, bottom):
+                ax.axvspan(arc.start, arc.end, color=ARC_COLORS[("control-bound", arc.side)], alpha=0.35, gid="split")
+    for event in rejected.structure.events:
+        if event.joint != joint and any(s.start < event.time < s.end for s in singular):
+            for ax in (top, bottom):
+                ax.axvline(event.time, ls=":", lw=0.8, color="0.3", gid="junction")
+    for sol, style, name in ((rejected, "--", "rejected"), (certified, "-", "certified")):
+        traj = sol.trajectory
+        top.plot(traj.t, traj.u[:, joint - 1], style, lw=1.1, label=f"{name}: singular arcs through the junctions", gid=name)
+        bottom.semilogy(traj.t, np.maximum(np.abs(traj.W_tilde[:, joint - 1]), W_FLOOR), style, lw=1.1, gid=name)
+    top.lines[-1].set_label("certified: split by short bang arcs")
+    top.set_ylabel(f"$u_{joint}$ [V]")
+    bottom.set_ylabel(rf"$|\tilde W_{joint}|$")
+    bottom.set_xlabel("t [s]")
+    top.legend(loc="lower left", fontsize=8)
+    return fig
