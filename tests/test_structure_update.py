@@ -201,3 +201,24 @@ def test_with_split_singular_leaves_a_structure_whose_singular_arcs_verify_or_wh
 
     assert with_split_singular(_singular_trial(0.05, singular_switching=1e-10)) is None  # W~_1 = 0 verified
     assert with_split_singular(_singular_trial(1e-9)) is None  # no jump of dW~_1/dt beyond the noise
+
+
+@pytest.mark.parametrize("length, merged", [(1e-4, True), (1e-2, False)])
+def test_without_slivers_merges_a_sliver_next_to_a_kept_arc_into_its_bang_neighbour(length, merged):
+    from r3lib.indirect.structure import Arc, Structure
+    from r3lib.indirect.structure_update import without_slivers
+
+    tf, exit_, entry = 1.0, 0.6, 0.4
+    arcs = (Arc("control-bound", 1, 0, 0.2, 1), Arc("singular", 1, 0.2, exit_, 0),
+            Arc("control-bound", 1, exit_, exit_ + length, -1), Arc("control-bound", 1, exit_ + length, tf, 1),
+            Arc("control-bound", 2, 0, entry - length, -1), Arc("control-bound", 2, entry - length, entry, 1),
+            Arc("velocity-bound", 2, entry, 0.7, 1), Arc("control-bound", 2, 0.7, tf, -1),
+            Arc("control-bound", 3, 0, tf, 1))
+    out = without_slivers(Structure(arcs, tf))
+    if not merged:
+        assert out.arcs == Structure(arcs, tf).arcs
+        return
+    assert [(a.kind, a.side, a.start, a.end) for a in out.joint_arcs(1)] == \
+        [("control-bound", 1, 0, 0.2), ("singular", 0, 0.2, exit_), ("control-bound", 1, exit_, tf)]
+    assert [(a.kind, a.side, a.start, a.end) for a in out.joint_arcs(2)] == \
+        [("control-bound", -1, 0, entry), ("velocity-bound", 1, entry, 0.7), ("control-bound", -1, 0.7, tf)]

@@ -142,7 +142,8 @@ def verified(problem: Problem, trial: ShootingSolution, nodes: int, options: New
         if trial.certified:
             return trial
         try:
-            structure = with_touch(trial) or with_split_singular(trial) or read_structure(trajectory_sample(trial), tol)
+            structure = with_touch(trial) or with_split_singular(trial) or \
+                without_slivers(read_structure(trajectory_sample(trial), tol))
         except StructureError as err:
             failed.append(f"the structure cannot be read again from it: {err}")
             break
@@ -204,6 +205,48 @@ def with_touch(trial: ShootingSolution) -> Structure | None:
         return None
 
 
+SLIVER = 1e-3
+"""A bang arc shorter than this share of tf, between an arc on which the joint's switching function
+vanishes and a bang arc of the other side, is a sliver of the sampling (:func:`without_slivers`)."""
+
+
+def without_slivers(structure: Structure) -> Structure:
+    """``structure`` with each sliver (:data:`SLIVER`) merged into its neighbouring bang arc.
+
+    Where a joint leaves a kept arc (:data:`KEPT_ARCS`: W~_j = 0 on it), its switching function
+    starts from zero, and the sample's control -u_max sign W~_j (:func:`trajectory_sample`) may take
+    the wrong sign for a few points before the bang arc that follows; and so before an entry.  The
+    reader then reads a bang arc of a fraction of a millisecond, on which Newton fails (maneuver 17
+    of ``benchmarks/maneuvers.py``: 0.15 ms of u1 = -u_max after a singular exit)."""
+    arcs = list(structure.arcs)
+    for j in (1, 2, 3):
+        joint = structure.joint_arcs(j)
+        for k, arc in enumerate(joint):
+            if arc.kind != "control-bound" or arc.end - arc.start >= SLIVER * structure.tf:
+                continue
+            before, after = (joint[k - 1] if k else None), (joint[k + 1] if k + 1 < len(joint) else None)
+            for kept, bang, merged in ((before, after, lambda b: replace(b, start=arc.start)),
+                                       (after, before, lambda b: replace(b, end=arc.end))):
+                if arc in arcs and kept is not None and kept.kind in KEPT_ARCS and bang is not None and \
+                        bang.kind == "control-bound" and bang.side == -arc.side and bang in arcs:
+                    arcs.remove(arc)
+                    arcs.remove(bang)
+                    arcs.append(merged(bang))
+                    break
+    return _with_arcs(structure, arcs, structure)
+
+
+def _with_arcs(structure: Structure, arcs: list[Arc], otherwise):
+    """``structure`` with ``arcs`` instead of its own (its touch points kept), or ``otherwise``
+    where nothing changed or the arcs do not form a structure."""
+    if len(arcs) == len(structure.arcs):
+        return otherwise
+    try:
+        return Structure(tuple(arcs), structure.tf, structure.objective, touches=structure.touches)
+    except (StructureError, ValueError):
+        return otherwise
+
+
 SPLIT_HALF_WIDTH = 0.0075
 """Half the length of the bang arc that :func:`with_split_singular` puts across a junction, as a
 share of tf (Newton then finds its ends: 0.005 s each side of the junctions of maneuver 27 of
@@ -239,12 +282,7 @@ def with_split_singular(trial: ShootingSolution) -> Structure | None:
             arcs += [replace(arc, end=event.time - half), Arc("control-bound", arc.joint, event.time - half,
                                                               event.time + half, side),
                      replace(arc, start=event.time + half)]
-    if len(arcs) == len(structure.arcs):
-        return None
-    try:
-        return Structure(tuple(arcs), structure.tf, structure.objective, touches=structure.touches)
-    except (StructureError, ValueError):
-        return None
+    return _with_arcs(structure, arcs, None)
 
 
 def _slope_jump_side(traj, s: int, n: int, tf: float) -> int | None:
