@@ -267,7 +267,9 @@ def with_split_singular(trial: ShootingSolution) -> Structure | None:
     At the entry or exit of another joint's velocity bound the multiplier eta of that bound enters or
     leaves W~_s, and dW~_s/dt jumps by a term in deta/dt: the singular arc cannot go on through such
     a junction, and W~_s drifts away from zero after it.  The bang arc's side is the sign of the
-    jump; its ends are Newton's to find (:data:`SPLIT_HALF_WIDTH`)."""
+    jump, a rule found on maneuver 27 of ``benchmarks/maneuvers.py``, where the other sides at its
+    first two junctions do not converge; the verification judges the result.  Its ends are Newton's
+    to find (:data:`SPLIT_HALF_WIDTH`)."""
     problem, traj, structure = trial.problem, trial.trajectory, trial.structure
     if problem.objective != "time" or trial.verification.get("singular_switching", 0.0) <= \
             VERIFICATION_TOLERANCES["singular_switching"]:
