@@ -4,8 +4,9 @@
 reach an angle bound (1 of 60 with seed 1).  This set draws rest-to-rest maneuvers over nearly the
 whole range, |q_i| <= 0.95 q_i,max, loads uniform in 0 to 15 kg and |u| <= 7.5 V (every fourth at
 6 V), and keeps those whose collocation on the paper's grids comes within ``ANGLE_CONTACT`` (of
-``benchmarks/maneuvers.py``) of an angle bound at a grid point, in the order drawn, until it has ``--count`` of them.  Each is solved
-for minimum time by :func:`r3lib.hybrid.solve`.  Prints the outcome classes (those of
+``benchmarks/maneuvers.py``) of an angle bound at a grid point, in the order drawn, until it has
+``--count`` of them.  Each is solved for minimum time by :func:`r3lib.hybrid.solve` (which solves
+the paper's grids once more).  Prints the outcome classes (those of
 ``benchmarks/maneuvers.py``), which joints meet their angle bound, the angle events of the certified
 structures, and seconds per maneuver.
 

@@ -45,6 +45,14 @@ def singular_arc_figure(colloc_t: np.ndarray, colloc_u: np.ndarray, t: np.ndarra
     return fig
 
 
+def split_bang_arcs(rejected: Structure, certified: Structure, joint: int) -> list:
+    """The bang arcs of ``joint`` in ``certified`` that lie inside a singular arc of ``rejected``:
+    those that split it (:func:`r3lib.indirect.structure_update.with_split_singular`)."""
+    singular = [a for a in rejected.joint_arcs(joint) if a.kind == "singular"]
+    return [a for a in certified.joint_arcs(joint)
+            if a.kind == "control-bound" and any(s.start < a.start and a.end < s.end for s in singular)]
+
+
 def split_singular_figure(rejected, certified, joint: int) -> Figure:
     """A singular arc of ``joint`` through other joints' junctions: the rejected shooting solution
     (one singular arc across them) against the certified one (split by short bang arcs,
@@ -57,10 +65,9 @@ def split_singular_figure(rejected, certified, joint: int) -> Figure:
     fig = Figure(figsize=(9, 5.4), layout="constrained")
     top, bottom = fig.subplots(2, 1, sharex=True)
     singular = [a for a in rejected.structure.joint_arcs(joint) if a.kind == "singular"]
-    for arc in certified.structure.joint_arcs(joint):
-        if arc.kind == "control-bound" and any(s.start < arc.start and arc.end < s.end for s in singular):
-            for ax in (top, bottom):
-                ax.axvspan(arc.start, arc.end, color=ARC_COLORS[("control-bound", arc.side)], alpha=0.35, gid="split")
+    for arc in split_bang_arcs(rejected.structure, certified.structure, joint):
+        for ax in (top, bottom):
+            ax.axvspan(arc.start, arc.end, color=ARC_COLORS[("control-bound", arc.side)], alpha=0.35, gid="split")
     for event in rejected.structure.events:
         if event.joint != joint and any(s.start < event.time < s.end for s in singular):
             for ax in (top, bottom):
