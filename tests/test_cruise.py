@@ -329,6 +329,21 @@ def test_a_singular_arc_beside_two_riding_joints_is_read_as_a_cruise():
     assert cruise.joint_arcs(1) == _with_singular_arc_of_joint_2().joint_arcs(1) and not cruise.has_singular_arcs
 
 
+@pytest.mark.parametrize("start, end", [(0.1, 0.75), (0.25, 0.9)])
+def test_a_singular_arc_that_outlasts_the_cruise_gives_its_remnant_to_the_neighbouring_arc(start, end):
+    """Joint 2's singular arc reaches past the cruise [0.2, 0.7] on one side: the remnant, where
+    lambda_2 = 0 at the cruise's end makes every singular junction condition hold identically, is
+    merged into the bang arc beyond it (maneuvers 30 and 49 of the benchmark)."""
+    from r3lib.indirect.cruise import singular_as_cruise
+
+    structure = Structure(tuple(_riding() + [
+        Arc("control-bound", 2, 0.0, start, 1), Arc("singular", 2, start, end, 0),
+        Arc("control-bound", 2, end, 1.0, -1)]), 1.0)
+    cruise = singular_as_cruise(structure)
+    assert [(a.kind, a.start, a.end, a.side) for a in cruise.joint_arcs(2)] == [
+        ("control-bound", 0.0, 0.2, 1), ("cruise", 0.2, 0.7, 0), ("control-bound", 0.7, 1.0, -1)]
+
+
 def test_a_singular_arc_beside_a_bang_arc_stays_singular():
     from r3lib.indirect.cruise import singular_as_cruise
 

@@ -1,6 +1,7 @@
 """Tests of multiple shooting and the hybrid method (paper sec. 3.2, 3.4, Tables 1-2)."""
 import json
 
+import casadi as ca
 import numpy as np
 import pytest
 from scipy.integrate import simpson
@@ -231,6 +232,43 @@ def test_touch_point_junction_conditions_in_the_bvp():
     assert build_residual(problem, b).size1_out(0) == b.size and n_plain == a.size
     with pytest.raises(StructureError, match="touch points"):
         make_layout(Problem.paper("energy", tf=0.5), Structure(arcs, 0.5, "energy", touches=(Touch(2, 0.1, -1),)))
+
+
+def test_touch_switch_adds_nu_and_two_conditions_that_keep_H_continuous():
+    """A touch-switch of qd2 at a switch of u2 adds only nu to the unknowns (its time is the
+    switch's) and two conditions: qd2 on its bound, and H(t+) - H(t-) = W_2(t-) (u2+ - u2-) -
+    2 nu qd2 qdd2(t+) = 0 across the jump of lambda_qd2 and the switch (checked at random y);
+    the adjoint-free count takes it as one state condition."""
+    from r3lib.indirect import conditions as cond
+    from r3lib.indirect.bvp import _entry_jump, build_residual, touch_switch_conditions
+    from r3lib.indirect import symbolic
+    from r3lib.indirect.cross_check import _cross_check_residual
+    from r3lib.indirect.structure import Touch
+
+    problem = Problem.paper()
+    arcs = (Arc("control-bound", 1, 0.0, 0.2, 1), Arc("control-bound", 1, 0.2, 0.5, -1),
+            Arc("control-bound", 2, 0.0, 0.25, -1), Arc("control-bound", 2, 0.25, 0.5, 1),
+            Arc("control-bound", 3, 0.0, 0.3, 1), Arc("control-bound", 3, 0.3, 0.5, -1))
+    plain, touched = Structure(arcs, 0.5), Structure(arcs, 0.5, touches=(Touch(2, 0.25, -1),))
+    a, b = make_layout(problem, plain, nodes=6), make_layout(problem, touched, nodes=6)
+    assert len(b.entries) == 1 and b.size == a.size + 1 and build_residual(problem, b).size1_out(0) == b.size
+    with pytest.raises(StructureError, match="4 interval lengths against 1 entry tangencies [+] 0 touch conditions"):
+        _cross_check_residual(problem, touched)  # counted as one state condition (the structure is not square)
+    event = touched.events[1]
+    laws = touched.interval_laws()
+    before, after = cond.arc_functions(problem, laws[1]), cond.arc_functions(problem, laws[2])
+    rng = np.random.default_rng(3)
+    y_minus = rng.uniform(-1, 1, 12)
+    nu = 0.7
+    y_plus = np.array(ca.evalf(_entry_jump(event, ca.DM(y_minus), ca.DM([nu])))).ravel()
+    y_minus, y_plus = (np.r_[y, 0.0, 0.0] for y in (y_minus, y_plus))  # the two integrals
+    _, h_jump = (float(ca.evalf(v)) for v in touch_switch_conditions(problem, event, laws[1], laws[2], y_minus, y_plus))
+    w_minus = float(before.switching(y_minus)[0][1])
+    du = float(after.controls(y_plus)[0][1] - before.controls(y_minus)[0][1])
+    qdd_plus = float(after.rhs(y_plus)[4])
+    assert symbolic.touch_switch_formulas()["identity"] == 0  # the formula, by sympy for one joint
+    assert du == pytest.approx(2 * problem.umax)
+    assert h_jump == pytest.approx(w_minus * du - 2 * nu * y_minus[4] * qdd_plus, rel=1e-12, abs=1e-12)
 
 
 def test_adjoint_errors_and_the_gradient_of_the_discrete_minimum_time(paper_result):

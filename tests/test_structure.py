@@ -113,11 +113,24 @@ def test_touch_point_is_read_as_an_event():
         v = -1.4 * np.sin(np.pi * t / 0.5)
         v[20] = -1.5
         return v
-    sol = synthetic(qd2=qd2)
+    sol = synthetic(qd2=qd2, u2=lambda t: np.where(t < 0.35, -7.5, 7.5))
     st = read_structure(sol)
     assert [(s.joint, s.side) for s in st.touches] == [(2, -1)]
     assert abs(st.touches[0].time - sol.t[20]) <= sol.t[21] - sol.t[20]
     assert "touch" in [e.kind for e in st.events] and not any(a.kind == "velocity-bound" for a in st.arcs)
+
+
+def test_touch_point_where_the_control_switches_is_read_as_a_touch_switch():
+    """qd2 on its bound at one grid point where u2 goes from -u_max to +u_max: one event, a
+    touch-switch, at the touch point's time (the switch moved onto it)."""
+    def qd2(t):
+        v = -1.4 * np.sin(np.pi * t / 0.5)
+        v[20] = -1.5
+        return v
+    st = read_structure(synthetic(qd2=qd2))
+    (event,) = [e for e in st.events if e.joint == 2]
+    assert (event.kind, event.side, event.before.side, event.after.side) == ("touch-switch", -1, -1, 1)
+    assert event.time == st.touches[0].time and st.ns == 3
 
 
 def test_cluster_of_switches_is_refused():
@@ -255,6 +268,20 @@ def test_touch_points_split_intervals_without_changing_the_law():
     assert {"kind": "velocity-touch", "joint": 2, "time": 0.3, "side": 1} in st.as_list()
     with pytest.raises(StructureError, match="inside a bang arc"):
         Structure(arcs, 1.0, touches=(Touch(2, 1.0, 1),))
+
+
+def test_a_touch_point_at_a_switch_is_one_event_and_at_an_entry_is_refused():
+    from r3lib.indirect.structure import Touch
+
+    arcs = (Arc("control-bound", 1, 0.0, 1.0, 1), Arc("control-bound", 2, 0.0, 0.6, 1),
+            Arc("control-bound", 2, 0.6, 1.0, -1), Arc("control-bound", 3, 0.0, 1.0, -1))
+    st = Structure(arcs, 1.0, touches=(Touch(2, 0.6, 1),))
+    assert [(e.kind, e.joint, e.time, e.side) for e in st.events] == [("touch-switch", 2, 0.6, 1)]
+    moved = st.with_times([0.65], 1.1)
+    assert moved.touches == (Touch(2, 0.65, 1),) and moved.events[0].kind == "touch-switch"
+    entry = (arcs[0], arcs[1], Arc("velocity-bound", 2, 0.6, 0.8, 1), Arc("control-bound", 2, 0.8, 1.0, -1), arcs[3])
+    with pytest.raises(StructureError, match="between two bang arcs"):
+        Structure(entry, 1.0, touches=(Touch(2, 0.8, 1),))
 
 
 def test_touch_point_is_read_for_minimum_time_only():

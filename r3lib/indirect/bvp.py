@@ -18,7 +18,10 @@ of a velocity bound (first order) qd_i = +-qd_i,max and qdd_i = 0 (S = S^(1) = 0
 -2 nu qd_i on lambda_{3+i}; of an angle bound (second order, S_i = q_i^2 - q_i,max^2) the
 interior point conditions q_i = +-q_i,max and qd_i = 0 (S = S^(1) = 0) and the jump
 lambda(t_k+) = lambda(t_k-) - nu grad_x S_i = lambda(t_k-) - 2 nu q_i e_i on the q-adjoint
-lambda_i, nu >= 0.  In both H stays continuous: the jump changes H by -nu S^(1) = 0.
+lambda_i, nu >= 0.  In both H stays continuous: the jump changes H by -nu S^(1) = 0.  A velocity
+touch point where u_i switches between its bounds (a touch-switch, :func:`touch_switch_conditions`)
+has qdd_i of both signs at it: qd_i = +-qd_i,max and the continuity of H across the jump and the
+switch are its two conditions, for its time and nu.
 
 Angle-bound arcs (second order, minimum time, between bang arcs;
 :func:`~r3lib.indirect.symbolic.boundary_arc_formulas`): at the entry t1 the tangency
@@ -62,7 +65,7 @@ from . import conditions as cond
 from .integrators import NXL, CvodesOptions, compile_laws, segment_integrator
 from .cruise import cruise_slots
 from .held import check_held_event, held_junction
-from .structure import TOUCH_KINDS, Event, Structure
+from .structure import TOUCH_KINDS, TOUCH_SWITCH, Event, Structure
 
 
 @dataclass(frozen=True)
@@ -298,7 +301,7 @@ def extended(y12):
 TOUCHES = tuple(TOUCH_KINDS.values())
 """Event kinds of touch points: of a velocity bound and of an angle bound (two conditions each)."""
 
-JUMPS = ("entry",) + TOUCHES
+JUMPS = ("entry", TOUCH_SWITCH) + TOUCHES
 """Events at which the adjoints jump, lambda+ = lambda- - nu dS/dx, with nu an unknown of the BVP."""
 
 
@@ -333,6 +336,22 @@ def touch_conditions(problem: Problem, event: Event, x, xdot) -> list:
     raise ValueError(f"not a touch point: {event.kind!r}")
 
 
+def touch_switch_conditions(problem: Problem, event: Event, law_before: tuple, law_after: tuple, y_minus,
+                            y_plus) -> list:
+    """The two conditions of a touch-switch (:data:`~r3lib.indirect.structure.TOUCH_SWITCH`) of
+    joint i at t_s, with its time and the jump nu as unknowns: qd_i(t_s) = +-qd_i,max, and H
+    continuous across the jump of lambda_qd,i and the switch of u_i (extended ``y``):
+
+        H(t_s+) - H(t_s-) = W_i(t_s-) (u_i+ - u_i-) - nu dS/dqd_i qdd_i(t_s+) = 0,
+
+    which replaces both the tangency qdd_i = 0 of a touch point (qdd_i changes sign at t_s) and
+    W~_i = 0 of a switch (W~_i changes sign through the jump)."""
+    j = event.joint - 1
+    h_minus = cond.arc_functions(problem, law_before).hamiltonian(y_minus)
+    h_plus = cond.arc_functions(problem, law_after).hamiltonian(y_plus)
+    return [y_minus[3 + j] - event.side * problem.qd_max[j], h_plus - h_minus]
+
+
 def _junction_residuals(problem: Problem, event: Event, law_before: tuple, law_after: tuple, y_minus, y_plus):
     """Conditions of one switching point from y(t-) and y(t+) (after the entry jump).
 
@@ -344,6 +363,8 @@ def _junction_residuals(problem: Problem, event: Event, law_before: tuple, law_a
     """
     j = event.joint - 1
     y_minus, y_plus = extended(y_minus), extended(y_plus)
+    if event.kind == TOUCH_SWITCH:
+        return touch_switch_conditions(problem, event, law_before, law_after, y_minus, y_plus)
     if event.kind in TOUCHES:  # S = S^(1) = 0 (H continuous across the jump)
         return touch_conditions(problem, event, y_minus, cond.arc_functions(problem, law_before).rhs(y_minus))
     tangent = tangency(problem, event, y_minus) if event.kind == "entry" else []  # S = S^(1) = 0 at an angle entry

@@ -3,7 +3,7 @@
 With the controls fixed by the structure (bang and boundary controls, no
 adjoints), the terminal conditions x(tf) = xf, the entry tangencies and the
 touch conditions (qd on its bound with qdd = 0; q on its bound with qd = 0, also at the entry of
-an angle-bound arc) and, where a held velocity bound starts or ends (hold, release), the boundary
+an angle-bound arc; qd on its bound alone at a touch-switch) and, where a held velocity bound starts or ends (hold, release), the boundary
 control on its bound, determine tf and the switching times when their count matches.  This is an
 independent check of the BVP's tf: a different system of equations, solved by
 the same Newton method.
@@ -22,7 +22,7 @@ from .state_arcs import state_arc_functions
 from .bvp import TOUCHES, angle_entry, check_supported, tangency, touch_conditions
 from .integrators import state_integrator
 from .newton import NewtonOptions, damped_newton, positive_lengths
-from .structure import Structure
+from .structure import TOUCH_SWITCH, Structure
 
 
 @dataclass(frozen=True)
@@ -42,6 +42,7 @@ def _cross_check_residual(problem: Problem, structure: Structure) -> tuple[ca.Fu
     laws = structure.interval_laws()
     events = structure.events
     n_entries = sum(1 + angle_entry(e) for e in events if e.kind == "entry")  # two at an angle-bound entry
+    n_entries += sum(e.kind == TOUCH_SWITCH for e in events)  # qd_i on its bound, where u_i switches
     n_touches = sum(e.kind in TOUCHES for e in events)
     n_holds = sum(e.kind in ("hold", "release") for e in events)
     if any(a.kind == "held" and any(a.switched) for a in structure.arcs):
@@ -61,6 +62,8 @@ def _cross_check_residual(problem: Problem, structure: Structure) -> tuple[ca.Fu
         event = events[k] if k < len(events) else None
         if event is not None and event.kind == "entry":
             res += tangency(problem, event, zz)
+        if event is not None and event.kind == TOUCH_SWITCH:
+            res.append(zz[3 + event.joint - 1] - event.side * problem.qd_max[event.joint - 1])
         if event is not None and event.kind in TOUCHES:
             res += touch_conditions(problem, event, zz, state_arc_functions(problem, law).rhs(zz))
         if event is not None and event.kind in ("hold", "release"):

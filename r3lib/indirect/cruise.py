@@ -174,13 +174,34 @@ def singular_as_cruise(structure: Structure) -> Structure | None:
         kept = [a for a in mine if a.end <= t1 or a.start >= t2] + \
             [replace(a, end=t1) for a in mine if a.start < t1 < a.end] + \
             [replace(a, start=t2) for a in mine if a.start < t2 < a.end]
-        arcs = [a for a in arcs if a.joint != arc.joint or a.kind == "cruise"] + kept + \
+        arcs = [a for a in arcs if a.joint != arc.joint or a.kind == "cruise"] + \
+            _without_singular_remnants(sorted(kept, key=lambda a: a.start), t1, t2) + \
             [Arc("cruise", arc.joint, t1, t2, 0)]
         touches = [s for s in touches if s.joint != arc.joint or not t1 <= s.time <= t2]
         converted = True
     if not converted:
         return None
     return replace(structure, arcs=tuple(arcs), touches=tuple(touches), grid_times=())
+
+
+def _without_singular_remnants(arcs: list[Arc], t1: float, t2: float) -> list[Arc]:
+    """The free joint's ``arcs`` outside the cruise [t1, t2] (in time order) with a singular arc
+    that ends at t1 or starts at t2 merged into its neighbour away from the cruise.
+
+    (C1) leaves lambda_f = 0 at the cruise's ends, so W~_f and its time derivatives vanish there
+    whatever the control: a singular arc that meets the cruise adds junction conditions that hold
+    identically.  On benchmark maneuver 49 Newton's matrix was singular for it; on maneuver 30 (remnants
+    of 0.4 and 4 ms) the guess could not be integrated, and with the merge 30 is certified.  What the
+    collocation shows there is W~_f growing from zero into the neighbouring arc."""
+    out = list(arcs)
+    for k, a in enumerate(arcs):
+        if a.kind != "singular":
+            continue
+        if a.end == t1 and k > 0 and arcs[k - 1].end == a.start:
+            out[k - 1], out[k] = replace(arcs[k - 1], end=t1), None
+        elif a.start == t2 and k + 1 < len(arcs) and arcs[k + 1].start == a.end:
+            out[k + 1], out[k] = replace(arcs[k + 1], start=t2), None
+    return [a for a in out if a is not None]
 
 
 # --------------------------------------------------------------------------

@@ -198,9 +198,9 @@ def cruise_guess(problem: Problem, layout: Layout, sol, adjoints: tuple, z: np.n
 def touch_nu(sol, kind: str, joint: int, k: int) -> float:
     """nu of a touch point at grid point k from the collocation's bound multipliers (the direct
     adjoining multiplier of S on the grid is lam_x / dS/dx there): of qd_i, lam_x / (2 qd_i) at k
-    ('touch'); of q_i, summed over k - 1..k + 1, lam_x / (2 q_i) ('angle-touch', the mesh may
+    ('touch', 'touch-switch'); of q_i, summed over k - 1..k + 1, lam_x / (2 q_i) ('angle-touch', the mesh may
     spread the touch over neighbouring points).  Joint 0-based."""
-    if kind == "touch":
+    if kind != "angle-touch":  # 'touch' or 'touch-switch'
         return float(sol.bound_multipliers["qd"][k, joint] / (2 * sol.x[k, 3 + joint]))
     near = slice(max(k - 1, 0), k + 2)
     return float(np.sum(sol.bound_multipliers["q"][near, joint] / (2 * sol.x[near, joint])))

@@ -348,12 +348,31 @@ def read_structure(sol, tol: Tolerances | None = None) -> Structure:
                                  "fall in one grid interval: a cluster the grid does not resolve",
                                  (bounds[k], bounds[k + 1]))
         refined += [replace(a, start=lo, end=hi) for a, lo, hi in zip(arcs, bounds[:-1], bounds[1:])]
+    refined = _at_touch_switches(sol, refined, touches, [(j, k, kind) for j, k, kind, _ in touch_points])
     structure = Structure(tuple(refined), float(sol.tf), sol.problem.objective,
                           grid_times=tuple(grid.switching_times), touches=touches)
     if tol.singular:
         structure = _separated(structure, sol.t)
     _check_distinct_events(structure, sol.t)
     return structure
+
+
+def _at_touch_switches(sol, arcs: list[Arc], touches: tuple[Touch, ...], points: list) -> list[Arc]:
+    """``arcs`` (per joint in time order) with the switch of joint j moved onto its velocity touch
+    point where u_j lies beyond half its bounds on opposite sides at the grid points next to the
+    touch point (k - 1 and k + 1) and that switch is the only one of j between them: qd_j rises to
+    its bound and falls back at once, a touch-switch (:data:`~r3lib.indirect.structure.TOUCH_SWITCH`;
+    qd3 of benchmark maneuver 18 at t = 0.433 s).  ``points``: (joint, grid index, kind) of each touch."""
+    out, t, u = list(arcs), sol.t, sol.u / sol.problem.umax
+    for touch, (j, k, kind) in zip(touches, points):
+        if kind != "velocity" or not 0 < k < len(t) - 1 or u[k - 1, j - 1] * u[k + 1, j - 1] >= -0.25:
+            continue
+        pairs = [(a, b) for a, b in zip(out[:-1], out[1:]) if a.joint == b.joint == j and a.end == b.start
+                 and a.kind == b.kind == "control-bound" and t[k - 1] <= a.end <= t[k + 1]]
+        if len(pairs) == 1 and pairs[0][0].start < touch.time < pairs[0][1].end:
+            a, b = pairs[0]
+            out[out.index(a)], out[out.index(b)] = replace(a, end=touch.time), replace(b, start=touch.time)
+    return out
 
 
 DISTINCT_EVENTS = 1e-3

@@ -14,8 +14,9 @@ state constraint and bang-bang *switch* of a control (or a free control reaching
 
 A velocity bound (first order) or an angle bound (second order) touched at one instant
 (minimum time) is a :class:`Touch`, an event with the same control law on both sides:
-kind 'touch' (velocity) or 'angle-touch'.  :mod:`r3lib.indirect.reader`
-reads a structure off a collocation solution.
+kind 'touch' (velocity) or 'angle-touch'.  A velocity touch point at the instant where the joint's
+control switches between its bounds is one event, a 'touch-switch' (:data:`TOUCH_SWITCH`).
+:mod:`r3lib.indirect.reader` reads a structure off a collocation solution.
 """
 from __future__ import annotations
 
@@ -101,6 +102,13 @@ TOUCH_KINDS = {"velocity": "touch", "angle": "angle-touch"}
 bound (S_i, second order)."""
 
 
+TOUCH_SWITCH = "touch-switch"
+"""The event of a velocity bound touched where the joint's control switches between its bounds
+(u_i = +-u_max before, -+u_max after): qd_i rises to the bound and falls back at once, with a jump
+of lambda_qd,i as at a touch point (:func:`r3lib.indirect.bvp.touch_switch_conditions`).  A
+:class:`Touch` at the junction of two bang arcs of its joint makes one."""
+
+
 @dataclass(frozen=True)
 class Touch:
     """qd_joint (``kind`` 'velocity', a first order state constraint) or q_joint ('angle', second
@@ -134,6 +142,7 @@ class Touch:
 @dataclass(frozen=True)
 class Event:
     """A switching point: ``kind`` 'entry', 'exit', 'switch', 'touch' (of a velocity bound), 'angle-touch',
+    'touch-switch' (a velocity touch point at a switch, :data:`TOUCH_SWITCH`),
     'singular-entry', 'singular-exit', 'hold' (qd_i on its bound, u_i reaches u_max and another joint
     takes the bound over) or 'release' (the reverse) of joint ``joint`` (1..3)
     at estimated time ``time``, between arcs ``before`` and ``after`` of that joint (the same
@@ -166,6 +175,10 @@ class Structure:
         for s in self.touches:
             if not 0 < s.time < self.tf or self.arc_at(s.joint, s.time).kind != "control-bound":
                 raise StructureError(f"a touch point of {s.variable} at t = {s.time:g} must lie inside a bang arc")
+            before = self.arc_at(s.joint, s.time - 1e-12 * max(1.0, self.tf))
+            if before.end == s.time and (before.kind != "control-bound" or s.kind != "velocity"):
+                raise StructureError(f"a touch point of {s.variable} at the junction t = {s.time:g} must be a "
+                                     "velocity touch point between two bang arcs")
         for arc in self.arcs:
             if arc.kind == "cruise":
                 self._check_cruise(arc)
@@ -232,8 +245,14 @@ class Structure:
             arcs = self.joint_arcs(j)
             out += [Event(_event_kind(a, b), j, b.start, a, b) for a, b in zip(arcs[:-1], arcs[1:])
                     if self._is_event(a, b)]
-        out += [Event(s.event_kind, s.joint, s.time, self.arc_at(s.joint, s.time), self.arc_at(s.joint, s.time),
-                      s.side) for s in self.touches]
+        switches = {(e.joint, e.time): n for n, e in enumerate(out) if e.kind == "switch"}
+        for s in self.touches:
+            if (s.joint, s.time) in switches:  # at the junction of two bang arcs (checked on construction)
+                n = switches[(s.joint, s.time)]
+                out[n] = replace(out[n], kind=TOUCH_SWITCH, side=s.side)
+            else:
+                arc = self.arc_at(s.joint, s.time)
+                out.append(Event(s.event_kind, s.joint, s.time, arc, arc, s.side))
         return sorted(out, key=lambda e: e.time)
 
     def _is_event(self, before: Arc, after: Arc) -> bool:

@@ -79,6 +79,30 @@ def touch_point_formulas(order: int) -> dict:
             "dH": sp.factor((jump.T * f)[0]), "nu": nu}
 
 
+def touch_switch_formulas() -> dict:
+    """A touch-switch: S_{3+i} = qd_i^2 - qd_i,max^2 touched where u_i switches from u- to u+, for
+    one joint x = (q_i, qd_i) with qdd_i = a + b u_i and H = lambda^T f + ... linear in u_i (sympy).
+    With the jump lambda+ = lambda- - nu grad_x S (BDD, as at a touch point),
+
+        H(t+) - H(t-) = W(t-) (u+ - u-) - nu S^(1)(t+),   W = lambda_qd b,
+
+    (``dH``, ``identity`` the difference of the two sides, zero): H continuous ties nu to the switch,
+    where qdd_i, and so S^(1) = 2 qd_i qdd_i, changes sign; with S = 0 that is two conditions for the
+    instant and nu (:func:`r3lib.indirect.bvp.touch_switch_conditions`)."""
+    import sympy as sp
+
+    q, qd, qdmax, a, b, u_minus, u_plus, lam_q, lam_qd, nu = sp.symbols(
+        "q_i qdot_i qdot_max a b u_- u_+ lambda_q lambda_qdot nu", real=True)
+    x, lam = sp.Matrix([q, qd]), sp.Matrix([lam_q, lam_qd])
+    f_minus, f_plus = sp.Matrix([qd, a + b * u_minus]), sp.Matrix([qd, a + b * u_plus])
+    grad = sp.Matrix([qd**2 - qdmax**2]).jacobian(x).T
+    lam_plus = lam - nu * grad
+    dh = sp.expand((lam_plus.T * f_plus)[0] - (lam.T * f_minus)[0])
+    w, s1_plus = lam_qd * b, 2 * qd * (a + b * u_plus)
+    return {"dH": dh, "W": w, "S1_plus": s1_plus, "jump": lam_plus - lam,
+            "identity": sp.simplify(dh - (w * (u_plus - u_minus) - nu * s1_plus))}
+
+
 def boundary_arc_formulas() -> dict:
     """The entry of an angle-bound arc (S_i = q_i^2 - q_i,max^2, order 2) in BDD form, for one
     joint x = (q_i, qd_i) with qdd_i = a + b u_i and H linear in u_i (minimum time), by sympy.
