@@ -18,6 +18,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from .collocation import PAPER_GRIDS, CollocationSolution, InfeasibleProblemError, refine, solve_collocation
+from .collocation.dircol import solve_or_regularized
 from .collocation.transcription import refined_grid
 from .errors import ConvergenceError, StructureError
 from .indirect import CrossCheck, NewtonOptions, ShootingSolution, Structure, Tolerances, read_structure, shoot
@@ -381,18 +382,14 @@ def _refined_collocation(problem: Problem, sol: CollocationSolution, where: list
     minimum time where IPOPT does not converge, the problem with :data:`MESH_EPSILON` on that mesh
     (said so in ``attempts``).  Raises ConvergenceError when that fails too."""
     grid = refined_grid(sol.t / sol.tf, np.array(where) / sol.tf)
-    try:
+    if problem.objective != "time":
         return solve_collocation(problem, grid, guess=sol)
-    except ConvergenceError as err:
-        if problem.objective != "time":
-            raise
-        try:
-            reg = solve_collocation(regularized(problem, MESH_EPSILON), grid, guess=sol)
-        except ConvergenceError as err_reg:
-            raise ConvergenceError(f"{err}; with tf + {MESH_EPSILON:g} int sum u^2: {err_reg}") from err_reg
-        attempts.append(f"refined mesh of {reg.stats.grid} points: {err}; solved as tf + {MESH_EPSILON:g} int sum "
-                        "u^2 instead (unique controls; its tf at most that times its energy above the mesh's minimum)")
-        return replace(reg, problem=problem, objective=float(reg.tf))
+    reg, failure = solve_or_regularized(lambda p: solve_collocation(p, grid, guess=sol), problem, MESH_EPSILON)
+    if failure is None:
+        return reg
+    attempts.append(f"refined mesh of {reg.stats.grid} points: {failure}; solved as tf + {MESH_EPSILON:g} int sum "
+                    "u^2 instead (unique controls; its tf at most that times its energy above the mesh's minimum)")
+    return replace(reg, problem=problem, objective=float(reg.tf))
 
 
 def solve(problem: Problem, grids=PAPER_GRIDS, rounds: int = REFINEMENT_ROUNDS, nodes: int = 15,

@@ -26,9 +26,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..errors import ConvergenceError
 from ..problem import Problem
-from .dircol import CollocationSolution, solve_collocation
+from .dircol import CollocationSolution, solve_collocation, solve_or_regularized
 from .radau import RadauMesh, solve_radau
 
 METHODS = {"radau": (40, 80), "hermite-simpson": (161, 321)}
@@ -147,12 +146,7 @@ def aligned_check(problem: Problem, shooting, method: str = "radau") -> AlignedC
     Raises ConvergenceError where IPOPT fails on the regularized fallback too."""
     if method not in METHODS:
         raise ValueError(f"method must be one of {sorted(METHODS)}, got {method!r}")
-    try:
-        return _check(method, shooting, aligned_solutions(problem, shooting, method))
-    except ConvergenceError as err:
-        failure = str(err)
-    try:
-        solutions = aligned_solutions(problem.with_(objective="regularized", epsilon=EPSILON), shooting, method)
-    except ConvergenceError as err:
-        raise ConvergenceError(f"{failure}; regularized: {err}") from err
+    solutions, failure = solve_or_regularized(lambda p: aligned_solutions(p, shooting, method), problem, EPSILON)
+    if failure is None:
+        return _check(method, shooting, solutions)
     return _check(method, shooting, solutions, bias=EPSILON * shooting.integrals["energy"], failure=failure)

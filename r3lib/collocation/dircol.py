@@ -12,10 +12,12 @@ from __future__ import annotations
 import functools
 from dataclasses import dataclass, field
 from functools import cached_property
+from typing import Callable, TypeVar
 
 import casadi as ca
 import numpy as np
 
+from ..errors import ConvergenceError
 from ..model import casadi_functions, drive_matrix, integrand
 from ..problem import FREE_TF_OBJECTIVES, Problem, integral_of
 from ..codecache import compile_functions
@@ -30,6 +32,8 @@ NX = 7
 
 NU = 3
 """Controls u of eq. 1."""
+
+T = TypeVar("T")
 
 PAPER_GRIDS = (7, 13, 21, 47, 81)
 """The refinement sequence of Table 1."""
@@ -288,6 +292,21 @@ def _solution(problem: Problem, tr: Transcription, raw: RawSolution, built: bool
         stats=stats,
         load_multiplier=None if raw.lam_p is None else float(raw.lam_p[-1]),
     )
+
+
+def solve_or_regularized(solve: Callable[[Problem], T], problem: Problem, epsilon: float) -> tuple[T, str | None]:
+    """``solve(problem)`` for a minimum time, or where IPOPT does not converge on it (on a flat
+    direction of a control that the minimum time hardly fixes), ``solve`` of tf + ``epsilon``
+    int sum u^2 instead: the result and the plain problem's failure (None where it converged).
+    Raises ConvergenceError naming both failures."""
+    try:
+        return solve(problem), None
+    except ConvergenceError as err:
+        failure = str(err)
+    try:
+        return solve(problem.with_(objective="regularized", epsilon=float(epsilon))), failure
+    except ConvergenceError as err:
+        raise ConvergenceError(f"{failure}; with tf + {epsilon:g} int sum u^2: {err}") from err
 
 
 def refine(problem: Problem, grids=PAPER_GRIDS, **kw) -> list[CollocationSolution]:

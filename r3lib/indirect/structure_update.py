@@ -26,7 +26,7 @@ from .newton import NewtonOptions
 from .reader import Tolerances, read_structure
 from .solution import ShootingSolution, last_iterate, shoot
 from .structure import Arc, Structure, Touch
-from .verification import VERIFICATION_TOLERANCES, failed_checks
+from .verification import VERIFICATION_TOLERANCES, failed_checks, relative_excesses
 
 KEPT_ARCS = ("velocity-bound", "angle-bound", "singular", "cruise", "held", "holding")
 """Arcs on which a joint's control is not given by the sign (or the clipped value) of its own
@@ -178,12 +178,10 @@ def with_touch(trial: ShootingSolution) -> Structure | None:
     problem, traj, structure = trial.problem, trial.trajectory, trial.structure
     if problem.qd_max is None or problem.objective != "time":
         return None
-    ratio = np.abs(traj.y[:, 3:6]) / problem.qd_max - 1
+    excesses = relative_excesses(problem, traj)
+    ratio, others = excesses.pop("qd"), list(excesses.values())
     k, j = np.unravel_index(np.argmax(ratio), ratio.shape)
     t, tol = float(traj.t[k]), VERIFICATION_TOLERANCES["bound_violation"]
-    others = [v for v, name in ((np.abs(traj.u) / problem.umax - 1, "u"),
-                                (np.abs(traj.y[:, :3]) / problem.q_max - 1 if problem.q_max is not None else None, "q"))
-              if v is not None]
     if not tol < ratio[k, j] < TOUCH_EXCESS or any(np.max(v) > tol for v in others) \
             or structure.arc_at(j + 1, t).kind != "control-bound" \
             or any(s.joint == j + 1 and abs(s.time - t) < 1e-6 * structure.tf for s in structure.touches):

@@ -105,16 +105,22 @@ def singular_checks(problem: Problem, traj: Trajectory, laws: list) -> dict:
     return {} if not np.isfinite(kelley) else {"singular_switching": switching, "legendre_clebsch_min": kelley}
 
 
+def relative_excesses(problem: Problem, traj: Trajectory) -> dict[str, np.ndarray]:
+    """|u| / u_max - 1, |qd| / qd_max - 1 and |q| / q_max - 1 (eqs. 9-11, those the problem bounds)
+    along the dense trajectory, each (points, 3), by name 'u', 'qd', 'q'."""
+    x = traj.y[:, : cond.NX]
+    parts = {"u": np.abs(traj.u) / problem.umax - 1}
+    if problem.qd_max is not None:
+        parts["qd"] = np.abs(x[:, 3:]) / problem.qd_max - 1
+    if problem.q_max is not None:
+        parts["q"] = np.abs(x[:, :3]) / problem.q_max - 1
+    return parts
+
+
 def bound_excess(problem: Problem, traj: Trajectory) -> tuple[float, str]:
     """Largest relative excess over the bounds of u, qd, q (eqs. 9-11) along the dense
     trajectory, and where it occurs."""
-    x = traj.y[:, : cond.NX]
-    parts = [("u", np.abs(traj.u) / problem.umax - 1)]
-    if problem.qd_max is not None:
-        parts.append(("qd", np.abs(x[:, 3:]) / problem.qd_max - 1))
-    if problem.q_max is not None:
-        parts.append(("q", np.abs(x[:, :3]) / problem.q_max - 1))
-    name, excess = max(parts, key=lambda p: np.max(p[1]))
+    name, excess = max(relative_excesses(problem, traj).items(), key=lambda p: np.max(p[1]))
     k, j = np.unravel_index(np.argmax(excess), excess.shape)
     value = float(max(0.0, excess[k, j]))
     return value, f"{name}{j + 1} exceeds its bound by {value:.2e} (relative) at t = {traj.t[k]:.4g}"
