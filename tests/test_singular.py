@@ -102,6 +102,27 @@ def test_reader_reads_runs_inside_the_bounds_as_singular_arcs():
     assert Tolerances(singular=True).singular and not Tolerances().singular
 
 
+def test_a_singular_run_at_either_end_of_the_motion_gets_a_short_bang_arc_there():
+    """A singular arc from t = 0 (to tf) would need W~ = dW~/dt = 0 with no junction time: the reader
+    puts a bang arc of half a grid interval, on the side of the control at that end, before (after)
+    it, and refined_time keeps that junction where the reader put it (benchmark maneuver 26)."""
+    from types import SimpleNamespace
+
+    from r3lib.indirect.junction_times import refined_time
+
+    t = np.linspace(0, 1.0, 13)
+    sat = np.array([0, 0, 0, 1, 1, -1, -1, -1, -1, 0, 0, 0, 0])
+    arcs = _singular_segments(t, sat, 0, 12, 1.0, 1, 12, edges=(-1, 1))
+    assert [(a.kind, a.side, a.start, a.end) for a in arcs] == [
+        ("control-bound", -1, 0.0, t[1] / 2), ("singular", 0, t[1] / 2, t[3]), ("control-bound", 1, t[3], t[5]),
+        ("control-bound", -1, t[5], t[9]), ("singular", 0, t[9], (t[11] + t[12]) / 2),
+        ("control-bound", 1, (t[11] + t[12]) / 2, 1.0)]
+    sol = SimpleNamespace(t=t, u=np.zeros((13, 3)), x=np.zeros((13, 7)))
+    assert refined_time(sol, arcs[0], arcs[1]) == t[1] / 2 and refined_time(sol, arcs[3], arcs[4]) == t[9]
+    with pytest.raises(StructureError, match="start or end"):
+        _singular_segments(t, sat, 0, 12, 1.0, 1, 12, edges=(0, 1))
+
+
 def test_velocity_bound_junctions_with_a_singular_arc_keep_the_bvp_square():
     """qd2 leaves its bound into a singular arc of u2 (eta = dW~/dt = 0), and u3 ends a singular arc
     on a velocity bound (tangency only)."""

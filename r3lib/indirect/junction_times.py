@@ -32,6 +32,8 @@ def refined_time(sol, before: Arc, after: Arc) -> float:
     if "angle-bound" in (before.kind, after.kind) or {before.kind, after.kind} == {"velocity-bound", "held"}:
         return float(t[k])  # (hold, release: where u_i reaches or leaves its bound, which rings)
     if "singular" in (before.kind, after.kind) and "velocity-bound" not in (before.kind, after.kind):
+        if abs(t[k] - after.start) > 1e-9 * t[-1]:  # a bang arc at t = 0 or tf the reader put mid-interval
+            return float(after.start)
         return float(t[k])  # Table 2's time: the collocation control rings there
     if "free" in (before.kind, after.kind):
         return _free_junction_time(sol, before, after, int(np.searchsorted(t, after.start)))

@@ -46,7 +46,8 @@ def _control_segments(t, u, umax, lo, hi, t_end, tol: Tolerances, joint: int, ob
     sat = np.where(np.abs(u) >= umax * (1 - tol.control), np.sign(u), 0).astype(int)
     if objective == "time":
         if tol.singular:
-            return _singular_segments(t, _bang_through_touches(sat, touches), lo, hi, t_end, joint, len(t) - 1)
+            edges = (int(np.sign(u[0])), int(np.sign(u[-1])))
+            return _singular_segments(t, _bang_through_touches(sat, touches), lo, hi, t_end, joint, len(t) - 1, edges)
         return _bang_segments(t, sat, lo, hi, t_end, joint)
     return _saturation_segments(t, sat, lo, hi, t_end, joint)
 
@@ -112,14 +113,17 @@ SINGULAR = 2
 """Label of a grid point on a singular arc in :func:`_singular_segments`."""
 
 
-def _singular_segments(t, sat, lo, hi, t_end, joint, last: int) -> list[Arc]:
+def _singular_segments(t, sat, lo, hi, t_end, joint, last: int, edges: tuple[int, int] = (0, 0)) -> list[Arc]:
     """Bang and singular arcs of a time optimal control at grid points lo..hi.
 
     Runs of two or more unsaturated grid points are singular arcs, joined across single
     saturated points (ringing); a single unsaturated point is a bang-bang switch.  Each arc
     starts at its first grid point (Table 2's convention).  A singular arc may start or end at a
-    velocity-bound arc (the part starts after grid point 0 or ends before ``last``), but not at
-    t = 0 or tf.
+    velocity-bound arc (the part starts after grid point 0 or ends before ``last``).  At t = 0
+    (tf) it would have to meet W~_j = dW~_j/dt = 0 with no junction time to spare, one condition
+    too many: there it gets a bang arc of half the first (last) grid interval before (after) it,
+    on the side of the control at that end point (``edges``, the signs of u_j at t = 0 and tf),
+    whose length Newton finds; with a control of zero there it is refused.
     """
     labels = np.array(sat[lo : hi + 1], dtype=int)
     for a, b in true_runs(labels == 0):
@@ -135,18 +139,26 @@ def _singular_segments(t, sat, lo, hi, t_end, joint, last: int) -> list[Arc]:
         labels[-1] = labels[-2]
     if labels[-1] == 0:
         raise StructureError(f"u{joint} never reaches a bound on [{t[lo]:.4g}, {t_end:.4g}]", (t[lo], t_end))
-    if (labels[0] == SINGULAR and lo == 0) or (labels[-1] == SINGULAR and hi == last):
-        where = t[lo] if labels[0] == SINGULAR and lo == 0 else t_end
-        raise StructureError(f"u{joint} lies inside its bounds at t = {where:.4g}, the start or end of the motion: "
-                             "a singular arc there is not implemented", (where,))
+    at_ends = (labels[0] == SINGULAR and lo == 0, labels[-1] == SINGULAR and hi == last)
+    if any(end and side == 0 for end, side in zip(at_ends, edges)):
+        where = t[lo] if at_ends[0] and edges[0] == 0 else t_end
+        raise StructureError(f"u{joint} lies inside its bounds at t = {where:.4g}, the start or end of the motion, "
+                             "with no sign there for the bang arc before (after) a singular arc", (where,))
     arcs, start = [], t[lo]
     runs = _label_runs(labels)
     for (a, _), nxt in zip(runs, runs[1:] + [None]):
         kind, side = ("singular", 0) if labels[a] == SINGULAR else ("control-bound", int(labels[a]))
         if nxt is None:
-            return _ending_inside(arcs, kind, joint, start, t_end, side, t)
+            arcs = _ending_inside(arcs, kind, joint, start, t_end, side, t)
+            break
         arcs.append(Arc(kind, joint, start, t[lo + nxt[0]], side))
         start = t[lo + nxt[0]]
+    if at_ends[0]:
+        cut = 0.5 * (t[0] + t[1])
+        arcs[:1] = [Arc("control-bound", joint, 0.0, cut, edges[0]), replace(arcs[0], start=cut)]
+    if at_ends[1]:
+        cut = 0.5 * (t[-2] + t[-1])
+        arcs[-1:] = [replace(arcs[-1], end=cut), Arc("control-bound", joint, cut, t_end, edges[1])]
     return arcs
 
 
