@@ -137,11 +137,11 @@ def test_regularized_controls_figure_has_a_line_per_epsilon():
 
 
 def test_uncertified_minimum_time_comes_with_the_certified_regularized_motion():
-    """A maneuver of the random set whose minimum time is not certified (maneuver 26 of
-    ``benchmarks/maneuvers.py``, seed 1, a control inside its bounds at the start): the outcome
+    """A maneuver of the random set whose minimum time is not certified (maneuver 18 of
+    ``benchmarks/maneuvers.py``, seed 1: Newton fails on its singular hypotheses): the outcome
     carries the regularized problem's certified motion, whose bracket holds the collocation's
     minimum time, in the JSON and the summary line."""
-    outcome = solve(Problem((-1.209, 1.14, -1.935), (-0.817, 1.404, -0.952), load=12.74))
+    outcome = solve(Problem((-1.623, -0.835, -0.866), (-0.773, -0.526, 0.307), load=14.58))
     assert not outcome.certified and outcome.regularized.certified
     out = outcome.as_dict()["regularized"]
     lo, hi = out["t_min_bracket"]
