@@ -344,6 +344,22 @@ def test_a_singular_arc_that_outlasts_the_cruise_gives_its_remnant_to_the_neighb
         ("control-bound", 0.0, 0.2, 1), ("cruise", 0.2, 0.7, 0), ("control-bound", 0.7, 1.0, -1)]
 
 
+def test_two_singular_arcs_beside_one_riding_joint_are_read_as_one_cruise_of_both():
+    """Joint 1 rides on [0.1, 0.8] while joints 2 and 3 lie inside their bounds (maneuver 52 of the
+    benchmark): both are free there by (C1), and both get a cruise over joint 1's velocity arc."""
+    from r3lib.indirect.cruise import singular_as_cruise
+
+    riding = [a for a in _riding() if a.joint == 1]
+    structure = Structure(tuple(riding + [
+        Arc("control-bound", 2, 0.0, 0.15, 1), Arc("singular", 2, 0.15, 0.75, 0), Arc("control-bound", 2, 0.75, 1.0, -1),
+        Arc("control-bound", 3, 0.0, 0.12, -1), Arc("singular", 3, 0.12, 0.78, 0), Arc("control-bound", 3, 0.78, 1.0, 1)]),
+        1.0)
+    cruise = singular_as_cruise(structure)
+    for j, sides in ((2, (1, -1)), (3, (-1, 1))):
+        assert [(a.kind, a.start, a.end, a.side) for a in cruise.joint_arcs(j)] == [
+            ("control-bound", 0.0, 0.1, sides[0]), ("cruise", 0.1, 0.8, 0), ("control-bound", 0.8, 1.0, sides[1])]
+
+
 def test_a_singular_arc_beside_a_bang_arc_stays_singular():
     from r3lib.indirect.cruise import singular_as_cruise
 

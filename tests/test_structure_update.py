@@ -222,3 +222,32 @@ def test_without_slivers_merges_a_sliver_next_to_a_kept_arc_into_its_bang_neighb
         [("control-bound", 1, 0, 0.2), ("singular", 0, 0.2, exit_), ("control-bound", 1, exit_, tf)]
     assert [(a.kind, a.side, a.start, a.end) for a in out.joint_arcs(2)] == \
         [("control-bound", -1, 0, entry), ("velocity-bound", 1, entry, 0.7), ("control-bound", -1, 0.7, tf)]
+
+
+def _cruise_trial(wrong_after: float):
+    """A rejected trial: joints 1 and 3 ride their velocity bounds on [0.2, 0.7], joint 2 cruises
+    there between u2 = +u_max and u2 = -u_max arcs; W~_2 has the right sign on both (W~ side < 0)
+    except on [0.7, 0.7 + wrong_after], where it leaves zero on the wrong side."""
+    from types import SimpleNamespace
+
+    from r3lib.indirect.structure import Arc, Structure
+
+    tf = 1.0
+    arcs = [Arc("control-bound", 1, 0, 0.2, 1), Arc("velocity-bound", 1, 0.2, 0.7, 1), Arc("control-bound", 1, 0.7, tf, -1),
+            Arc("control-bound", 3, 0, 0.2, 1), Arc("velocity-bound", 3, 0.2, 0.7, 1), Arc("control-bound", 3, 0.7, tf, -1),
+            Arc("control-bound", 2, 0, 0.2, 1), Arc("cruise", 2, 0.2, 0.7, 0), Arc("control-bound", 2, 0.7, tf, -1)]
+    t = np.linspace(0, tf, 2001)
+    w = np.zeros((len(t), 3))
+    w[:, 1] = np.where(t < 0.2, -(0.2 - t), 0.0) + np.where(t > 0.7, (t - 0.7) * (t - 0.7 - wrong_after), 0.0)
+    return SimpleNamespace(trajectory=SimpleNamespace(t=t, W_tilde=w), structure=Structure(tuple(arcs), tf))
+
+
+def test_with_cruise_edges_puts_a_short_arc_of_the_other_side_where_W_leaves_zero_on_the_wrong_side():
+    from r3lib.indirect.structure_update import with_cruise_edges
+
+    edged = with_cruise_edges(_cruise_trial(0.01))
+    assert [(a.kind, a.side) for a in edged.joint_arcs(2)] == [("control-bound", 1), ("cruise", 0), ("control-bound", 1),
+                                                               ("control-bound", -1)]
+    short = edged.joint_arcs(2)[2]
+    assert short.start == 0.7 and short.end == pytest.approx(0.71, abs=1e-3)
+    assert with_cruise_edges(_cruise_trial(0.0)) is None  # the right sign from the cruise's end on

@@ -167,17 +167,19 @@ def singular_as_cruise(structure: Structure) -> Structure | None:
     arcs, touches, converted = list(structure.arcs), list(structure.touches), False
     for arc in (a for a in structure.arcs if a.kind == "singular"):
         others = [structure.arc_at(j, 0.5 * (arc.start + arc.end)) for j in (1, 2, 3) if j != arc.joint]
-        if arc not in arcs or not all(o.kind == "velocity-bound" for o in others):  # not in: in a cruise already
-            continue
-        t1, t2 = max(o.start for o in others), min(o.end for o in others)
-        mine = [a for a in arcs if a.joint == arc.joint and a.kind != "cruise"]
-        kept = [a for a in mine if a.end <= t1 or a.start >= t2] + \
-            [replace(a, end=t1) for a in mine if a.start < t1 < a.end] + \
-            [replace(a, start=t2) for a in mine if a.start < t2 < a.end]
-        arcs = [a for a in arcs if a.joint != arc.joint or a.kind == "cruise"] + \
-            _without_singular_remnants(sorted(kept, key=lambda a: a.start), t1, t2) + \
-            [Arc("cruise", arc.joint, t1, t2, 0)]
-        touches = [s for s in touches if s.joint != arc.joint or not t1 <= s.time <= t2]
+        riding = [o for o in others if o.kind == "velocity-bound"]
+        if arc not in arcs or not (len(riding) == 2 or (riding and all(o.kind in ("velocity-bound", "singular")
+                                                                        for o in others))):
+            continue  # not in arcs: in a cruise already
+        t1, t2 = max(o.start for o in riding), min(o.end for o in riding)
+        for j in [arc.joint] + [o.joint for o in others if o.kind == "singular"]:
+            mine = [a for a in arcs if a.joint == j and a.kind != "cruise"]
+            kept = [a for a in mine if a.end <= t1 or a.start >= t2] + \
+                [replace(a, end=t1) for a in mine if a.start < t1 < a.end] + \
+                [replace(a, start=t2) for a in mine if a.start < t2 < a.end]
+            arcs = [a for a in arcs if a.joint != j or a.kind == "cruise"] + \
+                _without_singular_remnants(sorted(kept, key=lambda a: a.start), t1, t2) + [Arc("cruise", j, t1, t2, 0)]
+            touches = [s for s in touches if s.joint != j or not t1 <= s.time <= t2]
         converted = True
     if not converted:
         return None

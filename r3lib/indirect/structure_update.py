@@ -133,6 +133,7 @@ def verified(problem: Problem, trial: ShootingSolution, nodes: int, options: New
     ``tolerances``) from the trial, up to :data:`STRUCTURE_UPDATES` times, until it reads the arcs
     it was read from or Newton fails.  ``trial`` may be the last iterate of a Newton that did not
     converge (:func:`~r3lib.indirect.solution.last_iterate`): it is only read from, never returned.
+    Where reading again fails or gives the same arcs, :func:`with_cruise_edges` is tried last.
     Raises StructureError naming the first trial's failed checks and what each update gave."""
     tol = tolerances or Tolerances()
     head = ("the BVP converged, but the solution violates the necessary conditions (wrong switching structure?): "
@@ -141,14 +142,17 @@ def verified(problem: Problem, trial: ShootingSolution, nodes: int, options: New
     for update in range(1, STRUCTURE_UPDATES + 1):
         if trial.certified:
             return trial
+        why = ""
         try:
             structure = with_touch(trial) or with_split_singular(trial) or \
                 without_slivers(read_structure(trajectory_sample(trial), tol))
         except StructureError as err:
-            failed.append(f"the structure cannot be read again from it: {err}")
-            break
-        if arc_kinds(structure) == arc_kinds(trial.structure):
-            break  # the same arcs again: the BVP would return the same solution
+            structure, why = None, f"the structure cannot be read again from it: {err}"
+        if structure is None or arc_kinds(structure) == arc_kinds(trial.structure):
+            structure = with_cruise_edges(trial)  # the last resort, where reading again gives nothing new
+            if structure is None:
+                failed += [why] if why else []
+                break  # (the same arcs again: the BVP would return the same solution)
         n = max(nodes, structure.ns + 2)
         try:
             trial = shoot(problem, structure, guess_from_solution(problem, structure, trial, n), nodes=n,
@@ -201,6 +205,37 @@ def with_touch(trial: ShootingSolution) -> Structure | None:
         return Structure(tuple(arcs), structure.tf, structure.objective, touches=structure.touches)
     except (StructureError, ValueError):
         return None
+
+
+def with_cruise_edges(trial: ShootingSolution) -> Structure | None:
+    """The trial's structure with a short bang arc of the other side where a free joint's bang arc
+    next to a cruise starts (ends) with W~_j of the wrong sign for it (W~_j side > 0, eq. 24), from
+    the cruise's end to the point where W~_j takes the right sign; None where no such arc is needed.
+
+    By (C1) lambda_F = 0 at the cruise's ends, so W~_j leaves zero there, and it may leave it on the
+    side of the other bound for a millisecond before it crosses zero: benchmark maneuver 52, where
+    joint 3 needs 0.6 ms of -u_max before the cruise and 1.3 ms of +u_max after it.  Newton then
+    finds the short arc's end.  :func:`verified` tries it last, where reading the structure again
+    gives nothing new."""
+    traj, structure = trial.trajectory, trial.structure
+    tol, arcs = VERIFICATION_TOLERANCES["switching_sign_violation"], list(structure.arcs)
+    for cruise in (a for a in structure.arcs if a.kind == "cruise"):
+        joint = structure.joint_arcs(cruise.joint)
+        k = joint.index(cruise)
+        w = traj.W_tilde[:, cruise.joint - 1] / (np.max(np.abs(traj.W_tilde[:, cruise.joint - 1])) or 1.0)
+        for bang, before in ((joint[k - 1] if k else None, True), (joint[k + 1] if k + 1 < len(joint) else None, False)):
+            if bang is None or bang.kind != "control-bound":
+                continue
+            on = np.flatnonzero((traj.t > bang.start) & (traj.t < bang.end) & (np.abs(w) > tol))
+            order = on[::-1] if before else on  # from the cruise's end outwards
+            wrong = np.cumprod(w[order] * bang.side > tol).astype(bool)
+            if not wrong.any() or wrong.all():
+                continue
+            edge = float(traj.t[order[int(np.argmin(wrong))]])  # the first point of the right sign
+            short = Arc("control-bound", cruise.joint, *((edge, bang.end) if before else (bang.start, edge)), -bang.side)
+            arcs.remove(bang)
+            arcs += [short, replace(bang, end=edge) if before else replace(bang, start=edge)]
+    return _with_arcs(structure, arcs, None)
 
 
 SLIVER = 1e-3
