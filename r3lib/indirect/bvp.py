@@ -315,13 +315,18 @@ def multipliers(event: Event) -> int:
     return 2 if angle_entry(event) else int(event.kind in JUMPS)
 
 
+def velocity_on_bound(problem: Problem, joint: int, side: int, x):
+    """qd_joint - side qd_joint,max (joint 0-based): zero where the velocity is on its bound."""
+    return x[3 + joint] - side * problem.qd_max[joint]
+
+
 def tangency(problem: Problem, event: Event, x) -> list:
     """The tangency conditions at the entry of a state constraint arc: qd_i = +-qd_i,max (velocity,
     first order), q_i = +-q_i,max and qd_i = 0 (angle, second order: S = S^(1) = 0)."""
     j = event.joint - 1
     if angle_entry(event):
         return [x[j] - event.after.side * problem.q_max[j], x[3 + j]]
-    return [x[3 + j] - event.after.side * problem.qd_max[j]]
+    return [velocity_on_bound(problem, j, event.after.side, x)]
 
 
 def touch_conditions(problem: Problem, event: Event, x, xdot) -> list:
@@ -330,7 +335,7 @@ def touch_conditions(problem: Problem, event: Event, x, xdot) -> list:
     ('touch'), q_i = +-q_i,max and qd_i = 0 for an angle bound ('angle-touch', second order)."""
     j = event.joint - 1
     if event.kind == "touch":
-        return [x[3 + j] - event.side * problem.qd_max[j], xdot[3 + j]]
+        return [velocity_on_bound(problem, j, event.side, x), xdot[3 + j]]
     if event.kind == "angle-touch":
         return [x[j] - event.side * problem.q_max[j], x[3 + j]]
     raise ValueError(f"not a touch point: {event.kind!r}")
@@ -349,7 +354,7 @@ def touch_switch_conditions(problem: Problem, event: Event, law_before: tuple, l
     j = event.joint - 1
     h_minus = cond.arc_functions(problem, law_before).hamiltonian(y_minus)
     h_plus = cond.arc_functions(problem, law_after).hamiltonian(y_plus)
-    return [y_minus[3 + j] - event.side * problem.qd_max[j], h_plus - h_minus]
+    return [velocity_on_bound(problem, j, event.side, y_minus), h_plus - h_minus]
 
 
 def _junction_residuals(problem: Problem, event: Event, law_before: tuple, law_after: tuple, y_minus, y_plus):

@@ -19,7 +19,7 @@ from ..errors import StructureError
 from ..problem import Problem
 from . import conditions as cond
 from .state_arcs import state_arc_functions
-from .bvp import TOUCHES, angle_entry, check_supported, tangency, touch_conditions
+from .bvp import TOUCHES, angle_entry, check_supported, tangency, touch_conditions, velocity_on_bound
 from .integrators import state_integrator
 from .newton import NewtonOptions, damped_newton, positive_lengths
 from .structure import TOUCH_SWITCH, Structure
@@ -63,7 +63,7 @@ def _cross_check_residual(problem: Problem, structure: Structure) -> tuple[ca.Fu
         if event is not None and event.kind == "entry":
             res += tangency(problem, event, zz)
         if event is not None and event.kind == TOUCH_SWITCH:
-            res.append(zz[3 + event.joint - 1] - event.side * problem.qd_max[event.joint - 1])
+            res.append(velocity_on_bound(problem, event.joint - 1, event.side, zz))
         if event is not None and event.kind in TOUCHES:
             res += touch_conditions(problem, event, zz, state_arc_functions(problem, law).rhs(zz))
         if event is not None and event.kind in ("hold", "release"):

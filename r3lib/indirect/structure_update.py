@@ -26,7 +26,7 @@ from .newton import NewtonOptions
 from .reader import Tolerances, read_structure
 from .solution import ShootingSolution, last_iterate, shoot
 from .structure import Arc, Structure, Touch
-from .verification import VERIFICATION_TOLERANCES, failed_checks, relative_excesses
+from .verification import VERIFICATION_TOLERANCES, failed_checks, relative_excesses, relative_switching
 
 KEPT_ARCS = ("velocity-bound", "angle-bound", "singular", "cruise", "held", "holding")
 """Arcs on which a joint's control is not given by the sign (or the clipped value) of its own
@@ -222,7 +222,7 @@ def with_cruise_edges(trial: ShootingSolution) -> Structure | None:
     for cruise in (a for a in structure.arcs if a.kind == "cruise"):
         joint = structure.joint_arcs(cruise.joint)
         k = joint.index(cruise)
-        w = traj.W_tilde[:, cruise.joint - 1] / (np.max(np.abs(traj.W_tilde[:, cruise.joint - 1])) or 1.0)
+        w = relative_switching(traj, cruise.joint - 1)
         for bang, before in ((joint[k - 1] if k else None, True), (joint[k + 1] if k + 1 < len(joint) else None, False)):
             if bang is None or bang.kind != "control-bound":
                 continue

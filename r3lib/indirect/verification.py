@@ -73,6 +73,11 @@ def _stationarity(traj: Trajectory, kinds: np.ndarray) -> float:
     return float(np.max(np.abs(traj.W_tilde[free]))) if free.any() else 0.0
 
 
+def relative_switching(traj: Trajectory, j: int) -> np.ndarray:
+    """W~_j / max |W~_j| along the dense trajectory (joint j 0-based; W~_j itself where it vanishes)."""
+    return traj.W_tilde[:, j] / (np.max(np.abs(traj.W_tilde[:, j])) or 1.0)
+
+
 def _sign_violation(traj: Trajectory, kinds: np.ndarray, sides: np.ndarray) -> float:
     """max over bang controls of W~_j u_j / max|W~_j| (<= 0 when eq. 24 holds)."""
     worst = -np.inf
@@ -80,8 +85,7 @@ def _sign_violation(traj: Trajectory, kinds: np.ndarray, sides: np.ndarray) -> f
         bang = kinds[:, j] == "bang"
         if not bang.any():
             continue
-        scale = np.max(np.abs(traj.W_tilde[:, j])) or 1.0
-        worst = max(worst, float(np.max(traj.W_tilde[bang, j] * sides[bang, j]) / scale))
+        worst = max(worst, float(np.max(relative_switching(traj, j)[bang] * sides[bang, j])))
     return worst if np.isfinite(worst) else 0.0
 
 
@@ -97,8 +101,7 @@ def singular_checks(problem: Problem, traj: Trajectory, laws: list) -> dict:
         rows = np.flatnonzero(traj.interval == k)
         fun = cond.singular_functions(problem, laws[k])
         for j in joints:
-            scale = np.max(np.abs(traj.W_tilde[:, j])) or 1.0
-            switching = max(switching, float(np.max(np.abs(traj.W_tilde[rows, j]))) / scale)
+            switching = max(switching, float(np.max(np.abs(relative_switching(traj, j)[rows]))))
         gains = np.array(fun.map(len(rows))(traj.y[rows].T)[2]).reshape(len(joints), len(rows), len(joints))
         for gain in gains.transpose(1, 0, 2):
             kelley = min(kelley, float(np.min(np.linalg.eigvalsh(-0.5 * (gain + gain.T)))))
