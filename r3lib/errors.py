@@ -23,3 +23,12 @@ class StructureError(ValueError):
     def __init__(self, message: str, times=()) -> None:
         super().__init__(message)
         self.times = tuple(float(v) for v in times)
+
+
+class EmptyArcError(StructureError):
+    """Newton shrank arcs of the structure to zero length; ``structure`` is the converged
+    structure without them, to shoot again (None where they cannot be dropped)."""
+
+    def __init__(self, message: str, structure=None) -> None:
+        super().__init__(message)
+        self.structure = structure

@@ -313,3 +313,24 @@ def test_an_angle_arc_before_a_velocity_arc_is_read_in_time_order():
     sol.x[5:9, 1] = -sol.problem.q_max[1]  # q2 on its bound at 4 grid points: an angle-bound arc
     kinds = [a.kind for a in read_structure(sol).joint_arcs(2)]
     assert kinds.index("angle-bound") < kinds.index("velocity-bound")
+
+
+def test_arcs_newton_shrinks_to_zero_length_are_dropped():
+    """Joint 2's bang arc at the end of its velocity-bound arc shrinks to nothing (its two
+    junctions coincide after Newton): without it, the joint leaves its bound straight onto the
+    other bang arc.  Joint 1's short arc between two arcs of one side shrinks too: those two merge.
+    Where nothing shrinks there is nothing to drop (maneuver 45 of the random benchmark: a free
+    joint that goes straight from a cruise onto its own velocity bound)."""
+    arcs = (Arc("control-bound", 1, 0.0, 0.3, 1), Arc("control-bound", 1, 0.3, 0.32, -1),
+            Arc("control-bound", 1, 0.32, 1.0, 1),
+            Arc("control-bound", 2, 0.0, 0.2, 1), Arc("velocity-bound", 2, 0.2, 0.6, 1),
+            Arc("control-bound", 2, 0.6, 0.62, 1), Arc("control-bound", 2, 0.62, 1.0, -1),
+            Arc("control-bound", 3, 0.0, 1.0, -1))
+    st = Structure(arcs, 1.0)
+    assert st.switching_times == [0.2, 0.3, 0.32, 0.6, 0.62]
+    assert st.without_empty_arcs([0.21, 0.31, 0.33, 0.61, 0.63], 1.01) is None
+    dropped = st.without_empty_arcs([0.21, 0.31, 0.31 + 1e-17, 0.61, 0.61], 1.01)
+    assert [(a.joint, a.kind, a.side, a.start, a.end) for a in dropped.arcs] == [
+        (1, "control-bound", 1, 0.0, 1.01),
+        (2, "control-bound", 1, 0.0, 0.21), (2, "velocity-bound", 1, 0.21, 0.61), (2, "control-bound", -1, 0.61, 1.01),
+        (3, "control-bound", -1, 0.0, 1.01)]

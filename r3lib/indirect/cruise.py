@@ -68,6 +68,12 @@ CRUISE_CRITERION = ("least int sum u_i^2 dt over the cruise, the other joints' c
                    "of a uniform mesh, every bound kept with a relative margin")
 """The second criterion in words (the JSON's ``second_criterion``)."""
 
+PATH_POINTS = 6
+"""The connection keeps its bounds at the mesh points and at the RK4 steps that split each mesh
+interval into this many equal parts (a divisor of every count of :data:`RK_STEPS`): where only the
+mesh points kept them, qd1 peaked 1 % beyond its bound between two of them (maneuver 38 of
+``benchmarks/maneuvers.py``)."""
+
 BOUND_MARGIN = 1e-3
 """The connection keeps |u|, |qd_F| and |q| this far (relative) inside their bounds at its mesh points,
 so that the dense check between them (:mod:`r3lib.indirect.verification`) holds too."""
@@ -126,31 +132,38 @@ def cruise_runs(sol, tol: Tolerances) -> list[tuple[int, int, tuple[int, ...]]]:
     and every other joint's switching function estimate stays below ``tol.cruise`` times its largest
     magnitude (on a cruise they vanish, :mod:`r3lib.indirect.cruise`), cut to start where a riding
     joint enters its bound and end where one leaves it; the riding joints are those on their
-    bounds all through (a joint on its bound in part of it moves freely there)."""
+    bounds all through (a joint on its bound in part of it moves freely there, and all three may
+    be on their bounds at once).  Where the run reaches past the riding joints' bounds (after the
+    cruise the free joints' W~ may stay small while they ride their own bounds) the cruise is the
+    longest run of one joint on its bound in it that fits."""
     problem = sol.problem
     if tol.cruise <= 0 or problem.objective != "time" or problem.qd_max is None:
         return []
     w = np.abs(sol.switching_functions())
     small = w <= tol.cruise * np.max(w, axis=0)
     on = np.zeros(w.shape, dtype=bool)
-    starts, ends = set(), set()
+    starts, ends, bound_runs = set(), set(), []
     for c in range(3):
         for a, b, _ in constrained_runs(sol.x[:, 3 + c], problem.qd_max[c], tol, f"qd{c + 1}", sol.t, touches=True):
             on[a : b + 1, c] = True
             starts.add((a, c))
             ends.add((b, c))
-    like = (on | small).all(axis=1) & on.any(axis=1) & ~on.all(axis=1)
+            bound_runs.append((a, b))
+    like = (on | small).all(axis=1) & on.any(axis=1)  # all three on their bounds at once: the free ones' motion
     out = []
-    for lo, hi in true_runs(like):  # the cruise: from the first entry in the run to the last exit
+    for lo, hi in true_runs(like):
         entries = [k for k, c in starts if lo <= k <= hi]
         exits = [k for k, c in ends if lo <= k <= hi]
         if not entries or not exits:
             continue
-        a, b = min(entries), max(exits)
-        riding = [c for c in range(3) if on[a : b + 1, c].all()]  # one on its bound in part of it is free
-        if b - a + 1 >= CRUISE_POINTS and riding and len(riding) < 3 and any((a, c) in starts for c in riding) \
-                and any((b, c) in ends for c in riding):
-            out.append((a, b, tuple(c + 1 for c in riding)))
+        # the cruise: from the first entry in the run to the last exit, else the longest bound run in it
+        inner = sorted(((a, b) for a, b in bound_runs if lo <= a and b <= hi), key=lambda r: r[0] - r[1])
+        for a, b in [(min(entries), max(exits)), *inner]:
+            riding = [c for c in range(3) if on[a : b + 1, c].all()]  # one on its bound in part of it is free
+            if b - a + 1 >= CRUISE_POINTS and riding and len(riding) < 3 and any((a, c) in starts for c in riding) \
+                    and any((b, c) in ends for c in riding):
+                out.append((a, b, tuple(c + 1 for c in riding)))
+                break
     return out
 
 
@@ -243,18 +256,21 @@ class _CruiseOde:
 
 
 def _rk4_steps(dae: dict, rk_steps: int) -> ca.Function:
-    """x(1) from x(0) = x0 of x' = ode(x, s, p) on s in [0, 1] by ``rk_steps`` classical RK4 steps."""
+    """x(1) from x(0) = x0 of x' = ode(x, s, p) on s in [0, 1] by ``rk_steps`` classical RK4 steps
+    (``xf``), and x at the steps' inner ends s = 1/rk_steps, ..., 1 - 1/rk_steps (``inner``, one
+    column each)."""
     x, s, p = dae["x"], dae["t"], dae["p"]
     f = ca.Function("cruise_ode", [x, s, p], [dae["ode"]])
     x0 = ca.SX.sym("x0", x.numel())
-    h, y = 1.0 / rk_steps, x0
+    h, y, inner = 1.0 / rk_steps, x0, []
     for i in range(rk_steps):
         k1 = f(y, i * h, p)
         k2 = f(y + 0.5 * h * k1, (i + 0.5) * h, p)
         k3 = f(y + 0.5 * h * k2, (i + 0.5) * h, p)
         k4 = f(y + h * k3, (i + 1) * h, p)
         y = y + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-    return ca.Function("cruise_rk", [x0, p], [y], ["x0", "p"], ["xf"])
+        inner.append(y)
+    return ca.Function("cruise_rk", [x0, p], [y, ca.horzcat(*inner[:-1])], ["x0", "p"], ["xf", "inner"])
 
 
 @functools.lru_cache(maxsize=None)
@@ -281,8 +297,8 @@ def connect(problem, law, x1: np.ndarray, x2_free: np.ndarray, duration: float,
     """The second criterion's motion on a cruise: from x(t1) = ``x1`` to the free joints' states
     ``x2_free`` (q and qd in :func:`free_slots` order) at t1 + ``duration``, the riding joint on
     its bound, least int sum u_i^2 dt, every bound kept with :data:`BOUND_MARGIN` at the mesh
-    points (direct multiple shooting with ``rk_steps`` RK4 steps per interval, IPOPT).  Raises
-    ConvergenceError if IPOPT fails."""
+    points and at :data:`PATH_POINTS` - 1 RK4 steps between each two (direct multiple shooting
+    with ``rk_steps`` RK4 steps per interval, IPOPT).  Raises ConvergenceError if IPOPT fails."""
     riding, free = cruise_joints(law)
     slots = free_slots(free)
     ode = cruise_ode(tuple(law))
@@ -296,20 +312,19 @@ def connect(problem, law, x1: np.ndarray, x2_free: np.ndarray, duration: float,
     opti.subject_to(xs[:, 0] == ca.DM(x1[:NX]))
     energy = 0
     for k in range(intervals):
-        out = step(x0=ca.vertcat(xs[:, k], 0, 0), p=ca.vertcat(uf[:, k], uf[:, k + 1], h, d))["xf"]
-        opti.subject_to(xs[:, k + 1] == out[:NX])
-        energy += out[NX]
+        out = step(x0=ca.vertcat(xs[:, k], 0, 0), p=ca.vertcat(uf[:, k], uf[:, k + 1], h, d))
+        opti.subject_to(xs[:, k + 1] == out["xf"][:NX])
+        energy += out["xf"][NX]
+        for n in range(rk_steps // PATH_POINTS - 1, rk_steps - 1, rk_steps // PATH_POINTS):  # between the mesh points
+            s = (n + 1) / rk_steps
+            x_n = out["inner"][:NX, n]
+            _keep_bounds(opti, problem, free, x_n, ode.control(x_n, (1 - s) * uf[:, k] + s * uf[:, k + 1], d)[riding])
     opti.subject_to(xs[slots, intervals] == ca.DM(x2_free))
     for k in range(intervals + 1):
         u_k = ode.control(xs[:, k], uf[:, k], d)
         opti.subject_to(opti.bounded(-keep * problem.umax, u_k, keep * problem.umax))
-        if k in (0, intervals):  # the states at the ends are given (a free joint may start or end on a bound)
-            continue
-        for j in free:
-            if problem.qd_max is not None:
-                opti.subject_to(opti.bounded(-keep * problem.qd_max[j], xs[3 + j, k], keep * problem.qd_max[j]))
-            if problem.q_max is not None:
-                opti.subject_to(opti.bounded(-keep * problem.q_max[j], xs[j, k], keep * problem.q_max[j]))
+        if k not in (0, intervals):  # the states at the ends are given (a free joint may start or end on a bound)
+            _keep_bounds(opti, problem, free, xs[:, k])
     opti.minimize(energy)
     start = np.linspace(0, 1, intervals + 1)
     opti.set_initial(xs, np.outer(x1[:NX], 1 - start) + np.outer(_end_guess(x1, slots, x2_free, riding, duration),
@@ -326,6 +341,20 @@ def connect(problem, law, x1: np.ndarray, x2_free: np.ndarray, duration: float,
     u_f = np.array(sol.value(uf)).reshape(len(free), -1).T
     u = np.array([np.array(ode.control(x[k], u_f[k], d)).ravel() for k in range(intervals + 1)])
     return Connection(np.linspace(0, duration, intervals + 1), u, x, float(sol.value(energy)), tuple(law))
+
+
+def _keep_bounds(opti: ca.Opti, problem, free: list[int], x, u_riding=None) -> None:
+    """The connection's path constraints at one point: the free joints' |qd_j| and |q_j|, and the
+    riding joints' controls ``u_riding`` (their u follows from qdd_C = 0), kept
+    :data:`BOUND_MARGIN` inside their bounds.  The free joints' controls are linear between the
+    mesh points, so their bounds there hold where they hold at the mesh points."""
+    keep = 1 - BOUND_MARGIN
+    for j in free:
+        for bounds, k in ((problem.qd_max, 3 + j), (problem.q_max, j)):
+            if bounds is not None:
+                opti.subject_to(opti.bounded(-keep * bounds[j], x[k], keep * bounds[j]))
+    if u_riding is not None:
+        opti.subject_to(opti.bounded(-keep * problem.umax, u_riding, keep * problem.umax))
 
 
 def _end_guess(x1, slots, x2_free, riding: list[int], duration: float) -> np.ndarray:

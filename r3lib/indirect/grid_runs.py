@@ -37,6 +37,9 @@ class Tolerances:
         the motion: the other joints get a ``cruise`` arc over the same interval.
     held : read a minimum-time velocity-bound run on which the joint's own control is saturated
         as a held arc, kept by the control of another joint (:mod:`r3lib.indirect.held`).
+    edge_arcs : read a free joint's velocity bound at the single grid point next to a cruise
+        as a velocity-bound arc that ends where the cruise starts (or starts where it ends),
+        rather than as part of the free motion.
     """
 
     state: float = 1e-5
@@ -47,6 +50,7 @@ class Tolerances:
     singular: bool = False
     cruise: float = 0.0
     held: bool = False
+    edge_arcs: bool = False
 
 
 BRIDGING_TOLERANCES = Tolerances(gap_points=8, gap_depth=1e-3)

@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..errors import ConvergenceError, StructureError
+from ..errors import ConvergenceError, EmptyArcError, StructureError
 from ..quiet import quiet_c_stdout
 from ..problem import Problem
 from . import conditions as cond
@@ -226,20 +226,21 @@ def _finish(problem: Problem, layout: Layout, z: np.ndarray, history: list[Newto
     lengths = z[layout.lengths]
     if np.any(lengths <= 0):
         raise StructureError(f"an interval has non-positive length after Newton: {lengths}",)
+    times = list(np.cumsum(lengths)[:-1])
+    tf = float(np.sum(lengths))
+    if np.any(np.diff(np.r_[0.0, times, tf]) <= 0):  # a length at rounding level: two junctions coincide
+        raise EmptyArcError(f"an interval shrank to zero length after Newton: {lengths}",
+                            layout.structure.without_empty_arcs(times, tf))
     traj = dense_trajectory(problem, layout, z, cvodes=cvodes)
     connections, mismatch = [], None
     if layout.cruises:  # the second criterion's motion of the free joints on the cruises
         traj, connections, mismatch = with_cruise_connections(problem, layout, traj)
     ver = verify(problem, layout, z, traj, mismatch)
-    times = list(np.cumsum(lengths)[:-1])
-    tf = float(np.sum(lengths))
     if check and not ver["passed"]:
         raise StructureError(
             "the BVP converged, but the solution violates the necessary conditions "
             "(wrong switching structure?): " + "; ".join(failed_checks(problem, ver, traj))
         )
-    if np.any(np.diff(np.r_[0.0, times, tf]) <= 0):  # a length at rounding level: two junctions coincide
-        raise StructureError(f"an interval shrank to zero length after Newton: {lengths}")
     return ShootingSolution(
         problem=problem,
         structure=layout.structure.with_times(times, tf),

@@ -315,6 +315,34 @@ class Structure:
             touches=tuple(Touch(s.joint, mapping[s.time], s.side, s.kind) for s in self.touches),
         )
 
+    def without_empty_arcs(self, times, tf: float) -> "Structure | None":
+        """The structure at new switching times ``times`` and ``tf`` (as :meth:`with_times`) with the
+        arcs they shrink to zero length dropped: the next arc of that joint starts where the dropped
+        one started, and two arcs of one kind and side that meet are merged.  None where no arc
+        shrinks to zero, or what remains is not a structure (Newton may shrink a short arc the
+        reader put at a junction: a free joint that goes straight on its velocity bound)."""
+        tol = 1e-12 * max(1.0, tf)
+        new = dict(zip([0.0] + self.switching_times + [self.tf], [0.0] + list(times) + [tf]))
+        arcs = []
+        for j in (1, 2, 3):
+            kept: list[Arc] = []
+            for arc in self.joint_arcs(j):
+                start, end = (kept[-1].end if kept else 0.0), new[arc.end]
+                if end - new[arc.start] <= tol:
+                    continue
+                if kept and (kept[-1].kind, kept[-1].side) == (arc.kind, arc.side):
+                    kept[-1] = replace(kept[-1], end=end)
+                else:
+                    kept.append(replace(arc, start=start, end=end))
+            arcs += kept
+        if len(arcs) == len(self.arcs):
+            return None
+        try:
+            return Structure(tuple(arcs), tf, self.objective,
+                             touches=tuple(Touch(s.joint, new[s.time], s.side, s.kind) for s in self.touches))
+        except (StructureError, ValueError):
+            return None
+
     def as_list(self) -> list[dict]:
         """JSON-able arcs (kind, joint, start, end, side) and touch points (kind, joint, time, side)."""
         return [a.as_dict() for a in self.arcs] + [s.as_dict() for s in self.touches]

@@ -18,7 +18,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from ..errors import ConvergenceError, StructureError
+from ..errors import ConvergenceError, EmptyArcError, StructureError
 from ..problem import Problem
 from .bvp import make_layout
 from .guess import cruise_guess
@@ -153,10 +153,9 @@ def verified(problem: Problem, trial: ShootingSolution, nodes: int, options: New
             if structure is None:
                 failed += [why] if why else []
                 break  # (the same arcs again: the BVP would return the same solution)
-        n = max(nodes, structure.ns + 2)
         try:
-            trial = shoot(problem, structure, guess_from_solution(problem, structure, trial, n), nodes=n,
-                          options=options, check=False)
+            trial = shoot_trial(problem, structure, lambda s, n, prev=trial: guess_from_solution(problem, s, prev, n),
+                                lambda s: max(nodes, s.ns + 2), options)
         except ConvergenceError as err:
             failed.append(f"updated structure {update}: {err}")
             break
@@ -360,6 +359,21 @@ def _failures(problem: Problem, sol: ShootingSolution) -> str:
     return "; ".join(failed_checks(problem, sol.verification, sol.trajectory)) or "verified"
 
 
+def shoot_trial(problem: Problem, structure: Structure, guess_of, nodes_of, options: NewtonOptions) -> ShootingSolution:
+    """The unchecked shooting solution of ``structure`` (``guess_of(structure, nodes)`` its guess,
+    ``nodes_of(structure)`` its node count), shot again without the arcs Newton shrinks to zero
+    length (:meth:`~r3lib.indirect.structure.Structure.without_empty_arcs`) until none does.
+    Raises StructureError where such arcs cannot be dropped, ConvergenceError where Newton fails."""
+    while True:  # each round drops an arc, so it ends
+        n = nodes_of(structure)
+        try:
+            return shoot(problem, structure, guess_of(structure, n), nodes=n, options=options, check=False)
+        except EmptyArcError as err:
+            if err.structure is None:
+                raise
+            structure = err.structure
+
+
 def arc_kinds(structure: Structure) -> list[tuple]:
     """The structure's arcs and touch points without their times: (joint, kind, side) of each."""
     return [(a.joint, a.kind, a.side) for a in structure.arcs] + [(s.joint, s.kind, s.side) for s in structure.touches]
@@ -372,7 +386,7 @@ def shoot_and_update(problem: Problem, structure: Structure, guess, nodes: int =
     where Newton does not converge but its residual is below :data:`LAST_ITERATE_RESIDUAL`.  Raises
     StructureError or ConvergenceError (with the update's outcome after Newton's message)."""
     try:
-        trial = shoot(problem, structure, guess, nodes=nodes, options=options, check=False)
+        trial = shoot_trial(problem, structure, lambda s, n: guess, lambda s: nodes, options)
     except ConvergenceError as err:
         history = err.diagnostics.get("history", [])
         if not history or history[-1].residual > LAST_ITERATE_RESIDUAL:
