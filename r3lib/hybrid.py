@@ -158,12 +158,15 @@ saturated read as held arcs (:mod:`r3lib.indirect.held`)."""
 
 READER_TOLERANCES = (Tolerances(), BRIDGING_TOLERANCES, *CRUISE_TOLERANCES, ANGLE_ARC_TOLERANCES,
                      *(replace(tol, cruise=CRUISE_NOISY_SWITCHING) for tol in (Tolerances(), BRIDGING_TOLERANCES)),
-                     *HELD_TOLERANCES, *(replace(tol, edge_arcs=True) for tol in CRUISE_TOLERANCES))
+                     *HELD_TOLERANCES, *(replace(tol, free_bounds=True) for tol in CRUISE_TOLERANCES))
 """The structure hypotheses tried on every mesh, in order: the default reader, then the one that
 bridges Remark 4's oscillations of qd on a velocity-bound arc, then both with cruises, then short
 angle-bound runs read as arcs, then cruises read with the looser :data:`CRUISE_NOISY_SWITCHING`,
-then held velocity bounds, then cruises with a free joint's velocity touch next to one read as a
-velocity-bound arc to or from it (a hypothesis that reads the same arcs as an earlier one is not tried again).  Reading two unsaturated
+then held velocity bounds, then cruises with the free joints' own velocity bounds read as long
+cruises allow (``Tolerances.free_bounds``; these last ones do not steer the mesh refinement: a
+cruise they read where the others read none changed the refinement of maneuver 8 of
+``benchmarks/maneuvers.py``, which lost its certificate).  A hypothesis that reads the same arcs
+as an earlier one is not tried again.  Reading two unsaturated
 grid points between opposite bounds as one switch certified none more of the 60 of
 ``benchmarks/maneuvers.py`` (0.2.10, tried and removed)."""
 
@@ -298,7 +301,7 @@ def _reader_label(tol: Tolerances) -> str:
         (["short angle-bound runs as arcs"] if tol.angle_touch != plain.angle_touch else []) + \
         (["singular arcs"] if tol.singular else []) + \
         (["held bounds"] if tol.held else []) + \
-        (["velocity touches next to cruises as arcs"] if tol.edge_arcs else []) + \
+        (["free joints' bounds"] if tol.free_bounds else []) + \
         ([f"saturated within {tol.control:g}"] if tol.control != Tolerances().control else [])
     return f" ({', '.join(words)})" if words else ""
 
@@ -418,7 +421,8 @@ def solve(problem: Problem, grids=PAPER_GRIDS, rounds: int = REFINEMENT_ROUNDS, 
             result, trouble, inside = _attempt(problem, sols, tol, nodes, options, attempts, tried)
             if result is not None:
                 return Outcome(problem, sols, result, attempts)
-            where, interior = where + trouble, interior + inside
+            if not tol.free_bounds:  # the last resort reads the same collocation; it does not steer the mesh
+                where, interior = where + trouble, interior + inside
         if round_ == rounds or not where:
             break
         spans.append(max(interior) - min(interior) if interior else None)

@@ -240,13 +240,13 @@ def test_a_free_joint_touching_its_bound_next_to_the_cruise_moves_freely(point):
 
 @pytest.mark.parametrize("point", [4, 35])
 def test_the_edge_arc_hypothesis_reads_a_touch_next_to_the_cruise_as_a_velocity_arc(point):
-    """The second reading of that grid point (``Tolerances.edge_arcs``): joint 1 reaches its bound in
+    """The second reading of that grid point (``Tolerances.free_bounds``): joint 1 reaches its bound in
     the grid interval before the cruise and rides it to the cruise's start (point 4), or goes on it
     where the cruise ends and leaves it a grid interval later (point 35)."""
     from r3lib.indirect.reader import Tolerances, read_structure
 
     sol = _synthetic(joint1_bound=slice(point, point + 1))
-    s = read_structure(sol, Tolerances(cruise=0.02, edge_arcs=True))
+    s = read_structure(sol, Tolerances(cruise=0.02, free_bounds=True))
     kinds = [(a.kind, a.side) for a in s.joint_arcs(1)]
     cruise = s.joint_arcs(2)[1]
     if point == 4:
@@ -303,7 +303,7 @@ def test_noisy_switching_functions_on_a_long_cruise_are_read_by_the_looser_hypot
     assert cruise_runs(sol, Tolerances(cruise=CRUISE_SWITCHING)) == []
     assert cruise_runs(sol, Tolerances(cruise=CRUISE_NOISY_SWITCHING)) == [(5, 34, (2,))]
     assert [t.cruise for t in READER_TOLERANCES].index(CRUISE_NOISY_SWITCHING) > \
-        max(k for k, t in enumerate(READER_TOLERANCES) if t.cruise == CRUISE_SWITCHING and not t.edge_arcs)
+        max(k for k, t in enumerate(READER_TOLERANCES) if t.cruise == CRUISE_SWITCHING and not t.free_bounds)
 
 
 def test_a_switch_in_the_last_grid_interval_after_a_cruise_is_a_structure_error():
@@ -385,30 +385,32 @@ def test_a_singular_arc_beside_a_bang_arc_stays_singular():
     assert singular_as_cruise(_with_singular_arc_of_joint_2("control-bound")) is None
 
 
-def test_all_three_joints_on_their_bounds_at_once_does_not_cut_the_cruise():
-    """Joints 1 and 3 both touch their velocity bounds at grid point 20 of joint 2's cruise: all
-    three are on their bounds there, which is part of the free joints' motion (it cut the cruise
-    into two runs, neither of which ends where the riding joint leaves, so none was read:
-    maneuver 45 of the random benchmark)."""
+def test_all_three_joints_on_their_bounds_cut_a_cruise_unless_free_bounds():
+    """Joints 1 and 3 touch their velocity bounds at grid point 20 of joint 2's cruise, so all three
+    are on their bounds there.  The cruise readers cut the cruise there (where all three ride, none
+    is free), and so find none; the last hypothesis (``free_bounds``) reads the touches as the free
+    joints' motion and the cruise as one (maneuver 45 of the random benchmark)."""
     from r3lib.indirect.cruise import cruise_runs
     from r3lib.indirect.reader import Tolerances
 
     sol = _synthetic(joint1_bound=slice(20, 21))
     sol.x[20, 5] = 5.2
-    assert cruise_runs(sol, Tolerances(cruise=0.02)) == [(5, 34, (2,))]
+    assert cruise_runs(sol, Tolerances(cruise=0.02)) == []
+    assert cruise_runs(sol, Tolerances(cruise=0.02, free_bounds=True)) == [(5, 34, (2,))]
 
 
 def test_a_run_past_the_riding_joints_exit_is_cut_to_its_bound():
     """After the cruise (points 5..34) joint 3 rides its own velocity bound to point 37 and every
     switching function stays small there: the run of small W~ reaches past joint 2's exit, and the
-    cruise is joint 2's bound run in it."""
+    last hypothesis (``free_bounds``) cuts the cruise to joint 2's bound run in it."""
     from r3lib.indirect.cruise import cruise_runs
     from r3lib.indirect.reader import Tolerances
 
     sol = _synthetic(joint1_bound=slice(0, 0))
     sol.x[30:38, 5] = 5.2
     sol.switching_functions()[35:38] = 0.0
-    assert cruise_runs(sol, Tolerances(cruise=0.02)) == [(5, 34, (2,))]
+    assert cruise_runs(sol, Tolerances(cruise=0.02)) == []
+    assert cruise_runs(sol, Tolerances(cruise=0.02, free_bounds=True)) == [(5, 34, (2,))]
 
 
 def test_the_connection_keeps_the_bounds_between_its_mesh_points():

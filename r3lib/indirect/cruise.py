@@ -132,10 +132,11 @@ def cruise_runs(sol, tol: Tolerances) -> list[tuple[int, int, tuple[int, ...]]]:
     and every other joint's switching function estimate stays below ``tol.cruise`` times its largest
     magnitude (on a cruise they vanish, :mod:`r3lib.indirect.cruise`), cut to start where a riding
     joint enters its bound and end where one leaves it; the riding joints are those on their
-    bounds all through (a joint on its bound in part of it moves freely there, and all three may
-    be on their bounds at once).  Where the run reaches past the riding joints' bounds (after the
-    cruise the free joints' W~ may stay small while they ride their own bounds) the cruise is the
-    longest run of one joint on its bound in it that fits."""
+    bounds all through (a joint on its bound in part of it moves freely there; where all three
+    are, none is free).  With ``tol.free_bounds`` a run goes on where all three are on their
+    bounds at once (a free joint touching its own bound), and where it reaches past the riding
+    joints' bounds (after the cruise the free joints' W~ may stay small while they ride their own
+    bounds) the cruise is the longest run of one joint on its bound in it that fits."""
     problem = sol.problem
     if tol.cruise <= 0 or problem.objective != "time" or problem.qd_max is None:
         return []
@@ -149,7 +150,7 @@ def cruise_runs(sol, tol: Tolerances) -> list[tuple[int, int, tuple[int, ...]]]:
             starts.add((a, c))
             ends.add((b, c))
             bound_runs.append((a, b))
-    like = (on | small).all(axis=1) & on.any(axis=1)  # all three on their bounds at once: the free ones' motion
+    like = (on | small).all(axis=1) & on.any(axis=1) & (tol.free_bounds | ~on.all(axis=1))
     out = []
     for lo, hi in true_runs(like):
         entries = [k for k, c in starts if lo <= k <= hi]
@@ -158,7 +159,7 @@ def cruise_runs(sol, tol: Tolerances) -> list[tuple[int, int, tuple[int, ...]]]:
             continue
         # the cruise: from the first entry in the run to the last exit, else the longest bound run in it
         inner = sorted(((a, b) for a, b in bound_runs if lo <= a and b <= hi), key=lambda r: r[0] - r[1])
-        for a, b in [(min(entries), max(exits)), *inner]:
+        for a, b in [(min(entries), max(exits)), *(inner if tol.free_bounds else ())]:
             riding = [c for c in range(3) if on[a : b + 1, c].all()]  # one on its bound in part of it is free
             if b - a + 1 >= CRUISE_POINTS and riding and len(riding) < 3 and any((a, c) in starts for c in riding) \
                     and any((b, c) in ends for c in riding):

@@ -37,9 +37,13 @@ class Tolerances:
         the motion: the other joints get a ``cruise`` arc over the same interval.
     held : read a minimum-time velocity-bound run on which the joint's own control is saturated
         as a held arc, kept by the control of another joint (:mod:`r3lib.indirect.held`).
-    edge_arcs : read a free joint's velocity bound at the single grid point next to a cruise
-        as a velocity-bound arc that ends where the cruise starts (or starts where it ends),
-        rather than as part of the free motion.
+    free_bounds : (with ``cruise``) read the free joints' own velocity bounds as long cruises
+        allow: a cruise goes on where all three joints are on their bounds at once, a stretch
+        of small switching functions that reaches past the riding joints' exit is cut to their
+        bound, and a free joint's velocity bound at the single grid point next to a cruise is a
+        velocity-bound arc that ends where the cruise starts (or starts where it ends) rather
+        than part of the free motion.  The last hypotheses of a mesh; they do not steer its
+        refinement (:func:`r3lib.hybrid.solve`).
     """
 
     state: float = 1e-5
@@ -50,7 +54,7 @@ class Tolerances:
     singular: bool = False
     cruise: float = 0.0
     held: bool = False
-    edge_arcs: bool = False
+    free_bounds: bool = False
 
 
 BRIDGING_TOLERANCES = Tolerances(gap_points=8, gap_depth=1e-3)

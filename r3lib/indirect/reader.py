@@ -231,7 +231,7 @@ def _joint_arcs(sol, joint: int, tol: Tolerances, cruises: tuple = (),
                  constrained_runs(sol.x[:, j], problem.q_max[j], tol, f"q{joint}", t, touches=time_optimal,
                                   touch_points=tol.angle_touch)]
     mine = [(a, b) for a, b, riding in cruises if joint not in riding]
-    runs, cut = _outside_cruises(runs, mine, joint, t, tol.edge_arcs)
+    runs, cut = _outside_cruises(runs, mine, joint, t, tol.free_bounds)
     runs = sorted(runs)  # velocity and angle runs in time order
     _check_separation([(a, b, s) for a, b, s, _ in runs], f"joint {joint}")
     runs, control = with_held_runs(sorted(runs + [(a, b, 0, "cruise") for a, b in mine]), helds, joint)
@@ -300,11 +300,11 @@ def _segments_next_to_cruises(sol, j: int, lo: int, hi: int, tol: Tolerances, to
 
 
 def _outside_cruises(runs: list, cruises: list, joint: int, t: np.ndarray,
-                     edge_arcs: bool = False) -> tuple[list, set]:
+                     free_bounds: bool = False) -> tuple[list, set]:
     """A free joint's constrained runs with the parts inside the cruises dropped (the cruise's motion
     is the second criterion's, and so is a velocity touch point at the grid point next to one,
-    unless ``edge_arcs``): a velocity-bound run across an end of a cruise keeps its part outside,
-    which then ends (or starts) with the cruise.  With ``edge_arcs`` a single grid point next to a
+    unless ``free_bounds``): a velocity-bound run across an end of a cruise keeps its part outside,
+    which then ends (or starts) with the cruise.  With ``free_bounds`` a single grid point next to a
     cruise, left of such a run or a touch point, is such an arc too (the joint reaches its bound in
     the grid interval before the cruise: maneuver 45 of the random benchmark, where as free motion
     the BVP's qd2 ends 40 % beyond its bound at the cruise's start).  Returns the runs and the
@@ -316,7 +316,7 @@ def _outside_cruises(runs: list, cruises: list, joint: int, t: np.ndarray,
         for a, b in cruises:
             if b_r < a - 1 or b + 1 < a_r:
                 continue
-            if edge_arcs and a_r == b_r and kind == "velocity-bound" and a_r in (a - 1, b + 1):
+            if free_bounds and a_r == b_r and kind == "velocity-bound" and a_r in (a - 1, b + 1):
                 cut.add((a_r, b_r))  # a touch next to the cruise: an arc to (or from) it
                 continue
             if a <= a_r and b_r <= b or (a_r == b_r and kind == "velocity-bound"):  # inside, or a touch next to it
@@ -326,7 +326,7 @@ def _outside_cruises(runs: list, cruises: list, joint: int, t: np.ndarray,
                 raise StructureError(f"{'qd' if kind == 'velocity-bound' else 'q'}{joint} is on its bound {where} "
                                      f"cruise from t = {t[a]:.4g} to {t[b + 1]:.4g}: not implemented", (t[a], t[b + 1]))
             a_r, b_r = (a_r, a - 1) if a_r < a else (b + 1, b_r)
-            if edge_arcs:
+            if free_bounds:
                 cut.add((a_r, b_r))
         else:
             out.append((a_r, b_r, side, kind))
