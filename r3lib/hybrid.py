@@ -158,17 +158,23 @@ saturated read as held arcs (:mod:`r3lib.indirect.held`)."""
 
 READER_TOLERANCES = (Tolerances(), BRIDGING_TOLERANCES, *CRUISE_TOLERANCES, ANGLE_ARC_TOLERANCES,
                      *(replace(tol, cruise=CRUISE_NOISY_SWITCHING) for tol in (Tolerances(), BRIDGING_TOLERANCES)),
-                     *HELD_TOLERANCES, *(replace(tol, free_bounds=True) for tol in CRUISE_TOLERANCES))
+                     *HELD_TOLERANCES)
 """The structure hypotheses tried on every mesh, in order: the default reader, then the one that
 bridges Remark 4's oscillations of qd on a velocity-bound arc, then both with cruises, then short
 angle-bound runs read as arcs, then cruises read with the looser :data:`CRUISE_NOISY_SWITCHING`,
-then held velocity bounds, then cruises with the free joints' own velocity bounds read as long
-cruises allow (``Tolerances.free_bounds``; these last ones do not steer the mesh refinement: a
-cruise they read where the others read none changed the refinement of maneuver 8 of
-``benchmarks/maneuvers.py``, which lost its certificate).  A hypothesis that reads the same arcs
-as an earlier one is not tried again.  Reading two unsaturated
+then held velocity bounds (a hypothesis that reads the same arcs as an earlier one is not tried
+again).  Reading two unsaturated
 grid points between opposite bounds as one switch certified none more of the 60 of
 ``benchmarks/maneuvers.py`` (0.2.10, tried and removed)."""
+
+FREE_BOUNDS_TOLERANCES = tuple(replace(tol, free_bounds=True) for tol in CRUISE_TOLERANCES)
+"""Hypotheses tried on the last mesh of a minimum time, before the singular ones: the cruise
+readers with the free joints' own velocity bounds read as long cruises allow
+(``Tolerances.free_bounds``).  Only there: tried on every mesh (r3lib 0.2.18 and 0.2.19), they
+certified maneuver 46 of ``benchmarks/maneuvers.py`` on 122 points with joint 2 riding straight
+through a dip that the 175-point mesh resolves, 1.2e-5 s above the certified minimum of the
+other hypotheses there (both meet the necessary conditions), and the cruise they read changed
+the mesh refinement of maneuver 8, which lost its certificate."""
 
 SINGULAR_CONTROL_TOLERANCE = 1e-2
 """Relative distance to u_max that the first singular hypothesis counts as saturated.  Where a
@@ -405,7 +411,8 @@ def solve(problem: Problem, grids=PAPER_GRIDS, rounds: int = REFINEMENT_ROUNDS, 
     where the reader met trouble, or around the events of the structure that failed, and the
     collocation is solved again, warm-started, up to ``rounds`` times.  On the last mesh, where
     a minimum-time control lies between its bounds, the hypotheses of
-    :data:`SINGULAR_TOLERANCES` (singular arcs) come last.
+    :data:`SINGULAR_TOLERANCES` (singular arcs) come last, after those of
+    :data:`FREE_BOUNDS_TOLERANCES` (long cruises).
 
     Returns a certified :class:`Outcome`, or the finest collocation with the reasons; for minimum
     time (with ``regularize``) also the outcome of the regularized problem with
@@ -421,8 +428,7 @@ def solve(problem: Problem, grids=PAPER_GRIDS, rounds: int = REFINEMENT_ROUNDS, 
             result, trouble, inside = _attempt(problem, sols, tol, nodes, options, attempts, tried)
             if result is not None:
                 return Outcome(problem, sols, result, attempts)
-            if not tol.free_bounds:  # the last resort reads the same collocation; it does not steer the mesh
-                where, interior = where + trouble, interior + inside
+            where, interior = where + trouble, interior + inside
         if round_ == rounds or not where:
             break
         spans.append(max(interior) - min(interior) if interior else None)
@@ -437,7 +443,9 @@ def solve(problem: Problem, grids=PAPER_GRIDS, rounds: int = REFINEMENT_ROUNDS, 
         except ConvergenceError as err:
             attempts.append(f"refined mesh: collocation failed: {err}")
             break
-    for tol in SINGULAR_TOLERANCES if interior and problem.objective == "time" else ():
+    last = (FREE_BOUNDS_TOLERANCES if problem.objective == "time" else ()) + \
+        (SINGULAR_TOLERANCES if interior and problem.objective == "time" else ())
+    for tol in last:
         result, _, _ = _attempt(problem, sols, tol, nodes, options, attempts, tried)
         if result is not None:
             return Outcome(problem, sols, result, attempts)

@@ -303,7 +303,7 @@ def test_noisy_switching_functions_on_a_long_cruise_are_read_by_the_looser_hypot
     assert cruise_runs(sol, Tolerances(cruise=CRUISE_SWITCHING)) == []
     assert cruise_runs(sol, Tolerances(cruise=CRUISE_NOISY_SWITCHING)) == [(5, 34, (2,))]
     assert [t.cruise for t in READER_TOLERANCES].index(CRUISE_NOISY_SWITCHING) > \
-        max(k for k, t in enumerate(READER_TOLERANCES) if t.cruise == CRUISE_SWITCHING and not t.free_bounds)
+        max(k for k, t in enumerate(READER_TOLERANCES) if t.cruise == CRUISE_SWITCHING)
 
 
 def test_a_switch_in_the_last_grid_interval_after_a_cruise_is_a_structure_error():
@@ -388,7 +388,7 @@ def test_a_singular_arc_beside_a_bang_arc_stays_singular():
 def test_all_three_joints_on_their_bounds_cut_a_cruise_unless_free_bounds():
     """Joints 1 and 3 touch their velocity bounds at grid point 20 of joint 2's cruise, so all three
     are on their bounds there.  The cruise readers cut the cruise there (where all three ride, none
-    is free), and so find none; the last hypothesis (``free_bounds``) reads the touches as the free
+    is free), and so find none; the long-cruise hypothesis (``free_bounds``) reads the touches as the free
     joints' motion and the cruise as one (maneuver 45 of the random benchmark)."""
     from r3lib.indirect.cruise import cruise_runs
     from r3lib.indirect.reader import Tolerances
@@ -402,7 +402,7 @@ def test_all_three_joints_on_their_bounds_cut_a_cruise_unless_free_bounds():
 def test_a_run_past_the_riding_joints_exit_is_cut_to_its_bound():
     """After the cruise (points 5..34) joint 3 rides its own velocity bound to point 37 and every
     switching function stays small there: the run of small W~ reaches past joint 2's exit, and the
-    last hypothesis (``free_bounds``) cuts the cruise to joint 2's bound run in it."""
+    long-cruise hypothesis (``free_bounds``) cuts the cruise to joint 2's bound run in it."""
     from r3lib.indirect.cruise import cruise_runs
     from r3lib.indirect.reader import Tolerances
 
@@ -425,3 +425,13 @@ def test_the_connection_keeps_the_bounds_between_its_mesh_points():
     keep = (1 - BOUND_MARGIN) * problem.qd_max[0]
     assert np.max(np.abs(conn.x[:, 3])) == pytest.approx(keep, rel=1e-8)  # the bound is active
     assert np.max(np.abs(x[:, 3])) <= keep * (1 + 1e-5)
+
+
+def test_the_long_cruise_hypotheses_come_on_the_last_mesh_only():
+    """On every mesh they certified benchmark maneuver 46 on a coarse mesh with a structure 1.2e-5 s
+    above the minimum that a finer mesh's hypotheses certify (r3lib 0.2.18): they are tried after
+    the refinement, before the singular hypotheses."""
+    from r3lib.hybrid import FREE_BOUNDS_TOLERANCES, READER_TOLERANCES
+
+    assert FREE_BOUNDS_TOLERANCES and all(t.free_bounds and t.cruise for t in FREE_BOUNDS_TOLERANCES)
+    assert not any(t.free_bounds for t in READER_TOLERANCES)

@@ -42,8 +42,8 @@ class Tolerances:
         of small switching functions that reaches past the riding joints' exit is cut to their
         bound, and a free joint's velocity bound at the single grid point next to a cruise is a
         velocity-bound arc that ends where the cruise starts (or starts where it ends) rather
-        than part of the free motion.  The last hypotheses of a mesh; they do not steer its
-        refinement (:func:`r3lib.hybrid.solve`).
+        than part of the free motion.  Tried on the last mesh only
+        (:data:`r3lib.hybrid.FREE_BOUNDS_TOLERANCES`).
     """
 
     state: float = 1e-5
