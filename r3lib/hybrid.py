@@ -24,7 +24,8 @@ from .errors import ConvergenceError, StructureError
 from .indirect import CrossCheck, NewtonOptions, ShootingSolution, Structure, Tolerances, read_structure, shoot
 from .indirect import solve_switching_times, without_failure_details
 from .indirect.cruise import singular_as_cruise
-from .indirect.reader import BRIDGING_TOLERANCES
+from .indirect.hypotheses import CRUISE_NOISY_SWITCHING  # noqa: F401 (chapter 5 imports it from here)
+from .indirect.hypotheses import CRUISE_SWITCHING, FREE_BOUNDS_TOLERANCES, READER_TOLERANCES, SINGULAR_TOLERANCES
 from .indirect.regularization import bracket, regularized
 from .indirect.structure_update import arc_kinds, shoot_and_update
 from .problem import Problem
@@ -130,65 +131,6 @@ REFINEMENT_ROUNDS = 5
 """Rounds of local mesh refinement after the last paper grid: each bisects the grid intervals
 next to the events (or the trouble spots the structure reader names), so the local spacing
 halves each round."""
-
-ANGLE_ARC_TOLERANCES = replace(Tolerances(), angle_touch=1)
-"""The second hypothesis on a short run of q_i on its angle bound (minimum time): the default
-reader takes up to ``Tolerances.angle_touch`` grid points on the bound for a touch point (tried
-first), this one any run of two or more points for an angle-bound arc.  The verification decides."""
-
-CRUISE_SWITCHING = 0.02
-"""The reader's cruise test (``Tolerances.cruise``): on a velocity-bound arc of joint c the other
-joints' switching function estimates stay below this share of their largest magnitude
-(:mod:`r3lib.indirect.cruise`: on a cruise they vanish; on the maneuvers met they are below 0.5 %
-there, and above 5 % where a neighbour is on a bang arc)."""
-
-CRUISE_TOLERANCES = tuple(replace(tol, cruise=CRUISE_SWITCHING) for tol in (Tolerances(), BRIDGING_TOLERANCES))
-"""The default and the bridging reader with long velocity-bound arcs whose neighbours' switching
-functions vanish read as cruises (:mod:`r3lib.indirect.cruise`)."""
-
-CRUISE_NOISY_SWITCHING = 0.15
-"""The reader's cruise test once more, looser: on a long cruise the collocation's switching function
-estimates of the free joints are noisy (up to 10 % of their largest magnitude over a 1.6 s cruise
-of ``benchmarks/maneuvers.py``, maneuver 42, with no consistent sign against their ringing
-controls).  Tried after every other hypothesis of a mesh; the verification judges."""
-
-HELD_TOLERANCES = tuple(replace(tol, held=True) for tol in (Tolerances(), BRIDGING_TOLERANCES))
-"""The default and the bridging reader with velocity-bound runs on which the joint's own control is
-saturated read as held arcs (:mod:`r3lib.indirect.held`)."""
-
-READER_TOLERANCES = (Tolerances(), BRIDGING_TOLERANCES, *CRUISE_TOLERANCES, ANGLE_ARC_TOLERANCES,
-                     *(replace(tol, cruise=CRUISE_NOISY_SWITCHING) for tol in (Tolerances(), BRIDGING_TOLERANCES)),
-                     *HELD_TOLERANCES)
-"""The structure hypotheses tried on every mesh, in order: the default reader, then the one that
-bridges Remark 4's oscillations of qd on a velocity-bound arc, then both with cruises, then short
-angle-bound runs read as arcs, then cruises read with the looser :data:`CRUISE_NOISY_SWITCHING`,
-then held velocity bounds (a hypothesis that reads the same arcs as an earlier one is not tried
-again).  Reading two unsaturated
-grid points between opposite bounds as one switch certified none more of the 60 of
-``benchmarks/maneuvers.py`` (0.2.10, tried and removed)."""
-
-FREE_BOUNDS_TOLERANCES = tuple(replace(tol, free_bounds=True) for tol in CRUISE_TOLERANCES)
-"""Hypotheses tried on the last mesh of a minimum time, before the singular ones: the cruise
-readers with the free joints' own velocity bounds read as long cruises allow
-(``Tolerances.free_bounds``).  Only there: tried on every mesh (r3lib 0.2.18 and 0.2.19), they
-certified maneuver 46 of ``benchmarks/maneuvers.py`` on 122 points with joint 2 riding straight
-through a dip that the 175-point mesh resolves, 1.2e-5 s above the certified minimum of the
-other hypotheses there (both meet the necessary conditions), and the cruise they read changed
-the mesh refinement of maneuver 8, which lost its certificate."""
-
-SINGULAR_CONTROL_TOLERANCE = 1e-2
-"""Relative distance to u_max that the first singular hypothesis counts as saturated.  Where a
-joint barely affects tf its switching function is small (a few percent of the others' at most)
-and IPOPT's barrier keeps its bang control about mu / |W| inside the bound (0.3 to 0.4 % on the
-maneuver of chapter 5), which the default 1e-3 reads as a singular arc."""
-
-SINGULAR_TOLERANCES = tuple(replace(tol, singular=True, control=c, cruise=cruise)
-                            for cruise in (0.0, CRUISE_SWITCHING) for tol in (Tolerances(), BRIDGING_TOLERANCES)
-                            for c in (SINGULAR_CONTROL_TOLERANCE, tol.control))
-"""Hypotheses tried on the last mesh where a minimum-time control lies between its bounds: the
-default and the bridging reader with such runs read as singular arcs, bang arcs first read
-with :data:`SINGULAR_CONTROL_TOLERANCE`, then with the default; then the same with cruises
-(singular arcs outside them)."""
 
 MESH_EPSILON = 1e-6
 """Where IPOPT does not converge on a refined mesh of a minimum time (it stops at its iteration
@@ -443,9 +385,8 @@ def solve(problem: Problem, grids=PAPER_GRIDS, rounds: int = REFINEMENT_ROUNDS, 
         except ConvergenceError as err:
             attempts.append(f"refined mesh: collocation failed: {err}")
             break
-    last = (FREE_BOUNDS_TOLERANCES if problem.objective == "time" else ()) + \
-        (SINGULAR_TOLERANCES if interior and problem.objective == "time" else ())
-    for tol in last:
+    timed = problem.objective == "time"
+    for tol in (FREE_BOUNDS_TOLERANCES if timed else ()) + (SINGULAR_TOLERANCES if interior and timed else ()):
         result, _, _ = _attempt(problem, sols, tol, nodes, options, attempts, tried)
         if result is not None:
             return Outcome(problem, sols, result, attempts)

@@ -206,7 +206,8 @@ def test_direct_multiplier_of_the_closed_form_arc():
 from dataclasses import replace  # noqa: E402
 
 from r3lib.collocation import solve_collocation  # noqa: E402
-from r3lib.hybrid import ANGLE_ARC_TOLERANCES, solve  # noqa: E402
+from r3lib.hybrid import solve  # noqa: E402
+from r3lib.indirect.hypotheses import ANGLE_ARC_TOLERANCES  # noqa: E402
 from r3lib.indirect.reader import Tolerances, read_structure  # noqa: E402
 from r3lib.indirect.verification import VERIFICATION_TOLERANCES  # noqa: E402
 from r3lib.problem import PAPER_QF  # noqa: E402

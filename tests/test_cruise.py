@@ -293,8 +293,8 @@ def test_a_saturated_point_before_the_cruise_goes_to_the_arc_before_only_where_i
 def test_noisy_switching_functions_on_a_long_cruise_are_read_by_the_looser_hypothesis():
     """Joint 1's switching function estimate rings at 8 % of its largest magnitude on the cruise
     (as on a long cruise of the random benchmark): the 2 % cruise reader does not read a cruise
-    there, the looser one of :data:`r3lib.hybrid.CRUISE_NOISY_SWITCHING` does."""
-    from r3lib.hybrid import CRUISE_NOISY_SWITCHING, CRUISE_SWITCHING, READER_TOLERANCES
+    there, the looser one of :data:`r3lib.indirect.hypotheses.CRUISE_NOISY_SWITCHING` does."""
+    from r3lib.indirect.hypotheses import CRUISE_NOISY_SWITCHING, CRUISE_SWITCHING, READER_TOLERANCES
     from r3lib.indirect.cruise import cruise_runs
     from r3lib.indirect.reader import Tolerances
 
@@ -431,7 +431,7 @@ def test_the_long_cruise_hypotheses_come_on_the_last_mesh_only():
     """On every mesh they certified benchmark maneuver 46 on a coarse mesh with a structure 1.2e-5 s
     above the minimum that a finer mesh's hypotheses certify (r3lib 0.2.18): they are tried after
     the refinement, before the singular hypotheses."""
-    from r3lib.hybrid import FREE_BOUNDS_TOLERANCES, READER_TOLERANCES
+    from r3lib.indirect.hypotheses import FREE_BOUNDS_TOLERANCES, READER_TOLERANCES
 
     assert FREE_BOUNDS_TOLERANCES and all(t.free_bounds and t.cruise for t in FREE_BOUNDS_TOLERANCES)
     assert not any(t.free_bounds for t in READER_TOLERANCES)

@@ -16,7 +16,8 @@ from types import SimpleNamespace
 
 from r3lib.collocation import refine
 from r3lib.errors import StructureError
-from r3lib.hybrid import HELD_TOLERANCES, hybrid
+from r3lib.hybrid import hybrid
+from r3lib.indirect.hypotheses import HELD_TOLERANCES
 from r3lib.indirect import conditions as cond
 from r3lib.indirect.structure import Arc, Structure
 from r3lib.model.robot import Robot

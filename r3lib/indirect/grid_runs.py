@@ -43,7 +43,7 @@ class Tolerances:
         bound, and a free joint's velocity bound at the single grid point next to a cruise is a
         velocity-bound arc that ends where the cruise starts (or starts where it ends) rather
         than part of the free motion.  Tried on the last mesh only
-        (:data:`r3lib.hybrid.FREE_BOUNDS_TOLERANCES`).
+        (:data:`r3lib.indirect.hypotheses.FREE_BOUNDS_TOLERANCES`).
     """
 
     state: float = 1e-5

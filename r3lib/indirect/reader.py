@@ -10,7 +10,7 @@ met at a single grid point of a minimum-time solution is a touch point; so is an
 angle bound met at up to ``Tolerances.angle_touch`` consecutive grid points (the mesh
 cannot tell such a run from a short boundary arc: the touch hypothesis is tried first, a
 reader with ``angle_touch = 1`` reads the run as an angle-bound arc next,
-:data:`r3lib.hybrid.ANGLE_ARC_TOLERANCES`, and the verification judges); a longer run is an
+:data:`r3lib.indirect.hypotheses.ANGLE_ARC_TOLERANCES`, and the verification judges); a longer run is an
 angle-bound arc (its junction times at the first grid points on and off the bound).
 ``Structure.grid_times`` are the estimated switching times in Table 2's
 convention: the first grid point on the bound (entry), the first grid point
