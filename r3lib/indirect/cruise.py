@@ -158,8 +158,9 @@ def cruise_runs(sol, tol: Tolerances) -> list[tuple[int, int, tuple[int, ...]]]:
         if not entries or not exits:
             continue
         # the cruise: from the first entry in the run to the last exit, else the longest bound run in it
-        inner = sorted(((a, b) for a, b in bound_runs if lo <= a and b <= hi), key=lambda r: r[0] - r[1])
-        for a, b in [(min(entries), max(exits)), *(inner if tol.free_bounds else ())]:
+        inner = sorted(((a, b) for a, b in bound_runs if lo <= a and b <= hi), key=lambda r: r[0] - r[1]) \
+            if tol.free_bounds else []
+        for a, b in [(min(entries), max(exits)), *inner]:
             riding = [c for c in range(3) if on[a : b + 1, c].all()]  # one on its bound in part of it is free
             if b - a + 1 >= CRUISE_POINTS and riding and len(riding) < 3 and any((a, c) in starts for c in riding) \
                     and any((b, c) in ends for c in riding):

@@ -298,21 +298,28 @@ class Structure:
         bounds = [0.0] + self.switching_times + [self.tf]
         return [self.law_at(0.5 * (a + b)) for a, b in zip(bounds[:-1], bounds[1:])]
 
-    def with_times(self, times, tf: float) -> "Structure":
-        """The same structure with new (sorted) switching times and final time."""
+    def _time_map(self, times, tf: float) -> dict[float, float]:
+        """Each of the structure's times (0, its switching times, tf) to its new value."""
         times = list(times)
         if len(times) != self.ns:
             raise ValueError(f"need {self.ns} switching times, got {len(times)}")
         old = [0.0] + self.switching_times + [self.tf]
-        new = [0.0] + times + [tf]
-        mapping = dict(zip(old, new))
+        mapping = dict(zip(old, [0.0] + times + [tf]))
         if len(mapping) != len(old):
             raise ValueError("with_times needs a structure with distinct switching times")
+        return mapping
+
+    def _moved_touches(self, mapping: dict[float, float]) -> tuple[Touch, ...]:
+        return tuple(Touch(s.joint, mapping[s.time], s.side, s.kind) for s in self.touches)
+
+    def with_times(self, times, tf: float) -> "Structure":
+        """The same structure with new (sorted) switching times and final time."""
+        mapping = self._time_map(times, tf)
         return Structure(
             tuple(replace(a, start=mapping[a.start], end=mapping[a.end]) for a in self.arcs),
             tf,
             self.objective,
-            touches=tuple(Touch(s.joint, mapping[s.time], s.side, s.kind) for s in self.touches),
+            touches=self._moved_touches(mapping),
         )
 
     def without_empty_arcs(self, times, tf: float) -> "Structure | None":
@@ -322,7 +329,7 @@ class Structure:
         shrinks to zero, or what remains is not a structure (Newton may shrink a short arc the
         reader put at a junction: a free joint that goes straight on its velocity bound)."""
         tol = 1e-12 * max(1.0, tf)
-        new = dict(zip([0.0] + self.switching_times + [self.tf], [0.0] + list(times) + [tf]))
+        new = self._time_map(times, tf)
         arcs = []
         for j in (1, 2, 3):
             kept: list[Arc] = []
@@ -338,8 +345,7 @@ class Structure:
         if len(arcs) == len(self.arcs):
             return None
         try:
-            return Structure(tuple(arcs), tf, self.objective,
-                             touches=tuple(Touch(s.joint, new[s.time], s.side, s.kind) for s in self.touches))
+            return Structure(tuple(arcs), tf, self.objective, touches=self._moved_touches(new))
         except (StructureError, ValueError):
             return None
 
