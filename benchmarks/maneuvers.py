@@ -73,6 +73,8 @@ SINGULAR_REASONS = (
     ("its junction and another event in one grid interval", "fall together"),
     ("its control does not appear in d2W~/dt2 (higher order, or not determined by minimum time)",
      "does not appear in d2W"),
+    ("Newton did not converge, and by the collocation's adjoints no singular arc fits (its control beyond "
+     "2 u_max, or against the Legendre-Clebsch condition, at every node of an arc)", "no singular arc of u"),
     ("Newton did not converge", "ConvergenceError"),
     ("the singular control exceeds its bound", "exceeds its bound"),
     ("verification failed", "violates the necessary conditions"),

@@ -9,6 +9,7 @@ from r3lib.indirect import conditions as cond
 from r3lib.indirect import state_arcs
 from r3lib.indirect.bvp import build_residual, make_layout
 from r3lib.indirect.reader import Tolerances, _singular_segments
+from r3lib.indirect.singular_estimates import singular_estimates, singular_guess_notes
 from r3lib.indirect.structure import Arc, Structure
 from r3lib.problem import Problem
 
@@ -16,9 +17,9 @@ PAPER = Problem.paper()
 LAWS = [("singular", "bang+", "bang-"), ("singular", "velocity-", "bang-"), ("bang+", "bang-", "singular")]
 
 
-def point(law) -> np.ndarray:
+def point(law, seed: int = 7) -> np.ndarray:
     """A state/adjoint point (qd on its bound for a velocity-constrained joint)."""
-    rng = np.random.default_rng(7)
+    rng = np.random.default_rng(seed)
     q = np.array([0.4, -1.6, 0.5]) + 0.3 * rng.standard_normal(3)
     qd = rng.uniform(-1, 1, 3) * np.array([3.0, 1.5, 5.2])
     for j, entry in enumerate(law):
@@ -67,6 +68,14 @@ def test_the_singular_control_keeps_the_switching_function_constant(law):
     assert abs(slope) < 1e-6 * abs(gain) * PAPER.umax  # |phi2| would be about |gain| u_max off the singular law
 
 
+def one_singular_arc(tf: float = 0.5) -> Structure:
+    """bang+ -> singular on [0.1, 0.2] -> bang- of u1, one switch each of u2 and u3."""
+    return Structure((Arc("control-bound", 1, 0, 0.1, 1), Arc("singular", 1, 0.1, 0.2, 0),
+                      Arc("control-bound", 1, 0.2, tf, -1), Arc("control-bound", 2, 0, 0.25, -1),
+                      Arc("control-bound", 2, 0.25, tf, 1), Arc("control-bound", 3, 0, 0.3, 1),
+                      Arc("control-bound", 3, 0.3, tf, -1)), tf)
+
+
 def test_singular_laws_need_minimum_time():
     with pytest.raises(ValueError, match="minimum-time"):
         cond.arc_functions(Problem.paper("energy", tf=0.53), ("singular", "bang+", "bang-"))
@@ -76,14 +85,27 @@ def test_singular_laws_need_minimum_time():
 
 def test_a_singular_arc_adds_two_conditions_at_its_entry_and_none_at_its_exit():
     """bang+ -> singular -> bang- of u1: the BVP stays square (two times, two conditions)."""
-    tf = 0.5
-    arcs = [Arc("control-bound", 1, 0, 0.1, 1), Arc("singular", 1, 0.1, 0.2, 0), Arc("control-bound", 1, 0.2, tf, -1),
-            Arc("control-bound", 2, 0, 0.25, -1), Arc("control-bound", 2, 0.25, tf, 1),
-            Arc("control-bound", 3, 0, 0.3, 1), Arc("control-bound", 3, 0.3, tf, -1)]
-    structure = Structure(tuple(arcs), tf)
+    structure = one_singular_arc()
     assert [e.kind for e in structure.events] == ["singular-entry", "singular-exit", "switch", "switch"]
     layout = make_layout(PAPER, structure, nodes=8)
     assert build_residual(PAPER, layout).size1_out(0) == layout.size
+
+
+@pytest.mark.parametrize("seed, named", [(2, False), (3, True), (1, True)])
+def test_a_failed_singular_bvp_names_an_arc_that_the_guess_does_not_make_singular(seed, named):
+    """With every shooting node of u1's singular arc at one point: a singular control within
+    2 u_max that keeps the Legendre-Clebsch condition (seed 2: 1.8 u_max) gets no note; one far
+    beyond (seed 3: 99 u_max) or one against the condition (seed 1: 4.2 u_max, d(phi2)/du1 > 0) does."""
+    layout = make_layout(PAPER, one_singular_arc(), nodes=12)
+    z = np.zeros(layout.size)
+    singular = [s for s, seg in enumerate(layout.segments) if cond.singular_joints(seg.law)]
+    assert len(singular) >= 2 and layout.segments[singular[0]].law == ("singular", "bang-", "bang+")
+    for s in singular:
+        z[layout.node(s)] = point(("singular", "bang-", "bang+"), seed)[:12]
+    notes = singular_guess_notes(PAPER, layout, z)
+    assert bool(notes) == named
+    assert not named or notes[0].startswith(f"no singular arc of u1 from t = 0.1 s by the collocation's adjoints: "
+                                            f"at each of its {len(singular)} shooting nodes")
 
 
 def test_reader_reads_runs_inside_the_bounds_as_singular_arcs():
@@ -143,13 +165,9 @@ def test_singular_arc_figure_shades_the_singular_arcs():
     matplotlib.use("Agg")
     from r3lib.plots.singular import singular_arc_figure
 
-    tf = 0.5
-    arcs = [Arc("control-bound", 1, 0, 0.1, 1), Arc("singular", 1, 0.1, 0.2, 0), Arc("control-bound", 1, 0.2, tf, -1),
-            Arc("control-bound", 2, 0, 0.25, -1), Arc("control-bound", 2, 0.25, tf, 1),
-            Arc("control-bound", 3, 0, 0.3, 1), Arc("control-bound", 3, 0.3, tf, -1)]
-    t = np.linspace(0, tf, 50)
+    t = np.linspace(0, 0.5, 50)
     u, w = np.ones((50, 3)), np.ones((50, 3)) * 1e-3
-    fig = singular_arc_figure(t[::5], u[::5], t, u, w, Structure(tuple(arcs), tf), PAPER.umax)
+    fig = singular_arc_figure(t[::5], u[::5], t, u, w, one_singular_arc(0.5), PAPER.umax)
     spans = [p for ax in fig.axes for p in ax.patches if p.get_gid() == "singular"]
     assert len(spans) == 2  # the one singular arc, above (u1) and below (|W~1|)
     assert all(p in fig.axes[0].patches + fig.axes[3].patches for p in spans)
@@ -242,3 +260,76 @@ def test_a_defect_of_one_hypothesis_leaves_the_maneuver_its_result(monkeypatch):
     outcome = hybrid.solve(PAPER, grids=(7, 13), rounds=0)
     assert not outcome.certified and "internal error of the structure reader" in outcome.reason
     assert outcome.finest.stats.grid == 13
+
+
+def synthetic_collocation(n: int = 6):
+    """A stand-in for a collocation solution of the paper's problem: joint 1 on its upper velocity
+    bound at the middle points, joint 3 on its lower one at the last two, adjoints of point()."""
+    from types import SimpleNamespace
+
+    y = point(("singular", "bang-", "bang+"), 2)
+    x = np.tile(np.r_[y[:6], 0.0], (n, 1))
+    x[2:4, 3] = PAPER.qd_max[0]
+    x[4:, 5] = -PAPER.qd_max[2]
+    x[1, 4] = PAPER.qd_max[1] - 1e-4  # joint 2 within BOUND_BAND of its bound at point 1
+    u = np.tile([3.0, -2.0, 1.0], (n, 1))
+    w = np.tile([1.0, 1e-3, 0.5], (n, 1))
+    return SimpleNamespace(t=np.linspace(0, 0.5, n), x=x, u=u, costate=np.tile(np.r_[y[6:12], 0.0], (n, 1)),
+                           problem=PAPER, switching_functions=lambda: w)
+
+
+def test_collocation_law_reads_the_bounds_and_the_control_signs_at_each_grid_point():
+    from r3lib.indirect.singular_estimates import collocation_law
+
+    laws = collocation_law(synthetic_collocation(), 1, tol=1e-3)
+    assert laws[0] == ("bang+", "singular", "bang+")
+    assert laws[1] is None  # joint 2 itself on its bound
+    assert laws[2] == laws[3] == ("velocity+", "singular", "bang+")
+    assert laws[4] == ("bang+", "singular", "velocity-")
+
+
+def test_singular_estimates_leave_out_the_points_where_the_joint_or_both_others_ride_their_bounds():
+    sol = synthetic_collocation(8)
+    sol.x[6:, 3] = PAPER.qd_max[0]  # joints 1 and 3 both ride at the last two points: a cruise of joint 2
+    t, ratio, kelley = singular_estimates(sol, 1)
+    assert list(t) == list(sol.t[[0, 2, 3, 4, 5]])
+    from r3lib.indirect.singular_estimates import singular_check
+
+    y = np.r_[sol.x[0, :6], sol.costate[0, :6], 0.0, 0.0]
+    assert (ratio[0], kelley[0]) == singular_check(PAPER, ("bang+", "singular", "bang+"), y, 1)
+    assert np.all(np.isfinite(ratio)) and np.all(np.isfinite(kelley))
+
+
+def test_singular_fit_figure_draws_the_estimates_and_marks_where_kelley_fails():
+    from r3lib.plots.singular import singular_fit_figure
+
+    sol = synthetic_collocation(8)
+    fig = singular_fit_figure(sol, 2)
+    top = fig.axes[0]
+    lines = {line.get_gid(): line for line in top.get_lines()}
+    t, ratio, kelley = singular_estimates(sol, 1)
+    assert len(lines["collocation"].get_xdata()) == 8
+    drawn = np.asarray(lines["singular control"].get_ydata(), dtype=float)
+    assert np.allclose(drawn[np.isfinite(drawn)], np.abs(ratio))  # a gap (nan) where point 1 is left out
+    assert len(lines["legendre fails"].get_xdata()) == int((kelley < 0).sum())
+
+
+def test_a_singular_bvp_that_does_not_converge_reports_the_test_at_its_guess(monkeypatch):
+    """shoot appends singular_guess_notes to Newton's failure (seed 3: the singular control of u1 at
+    99 u_max at every node of its arc)."""
+    from r3lib.errors import ConvergenceError
+    from r3lib.indirect import solution
+
+    structure = one_singular_arc()
+    layout = make_layout(PAPER, structure, nodes=12)
+    z = np.full(layout.size, 0.1)
+    for s in range(1, layout.n_segments):
+        z[layout.node(s)] = point(("singular", "bang-", "bang+"), 3)[:12]
+
+    def fails(*args, **kwargs):
+        raise ConvergenceError("damped Newton failed", {"z": z})
+
+    monkeypatch.setattr(solution, "damped_newton", fails)
+    with pytest.raises(ConvergenceError, match=r"damped Newton failed; no singular arc of u1 from t = 0.1 s") as err:
+        solution.shoot(PAPER, structure, z, nodes=12)
+    assert err.value.diagnostics["z"] is z

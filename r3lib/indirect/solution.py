@@ -22,6 +22,7 @@ from .cruise import CRUISE_CRITERION, cruise_joints
 from .guess import initial_guess
 from .integrators import NXL, CvodesOptions
 from .newton import NewtonOptions, NewtonRecord, damped_newton, positive_lengths
+from .singular_estimates import singular_guess_notes
 from .structure import Structure
 from .trajectory import Trajectory, dense_trajectory, with_cruise_connections
 from .verification import failed_checks, verify
@@ -168,7 +169,11 @@ def shoot(problem: Problem, structure: Structure, guess, nodes: int = 15,
     if z0.shape != (layout.size,):
         raise ValueError(f"guess z must have {layout.size} entries for this layout, got {z0.shape}")
     check_singular_order(problem, layout, z0)
-    z, history = damped_newton(residual, z0, layout.floors(), options, positive_lengths(layout.lengths))
+    try:
+        z, history = damped_newton(residual, z0, layout.floors(), options, positive_lengths(layout.lengths))
+    except ConvergenceError as err:
+        notes = singular_guess_notes(problem, layout, z0)
+        raise (ConvergenceError(f"{err}; {'; '.join(notes)}", err.diagnostics) if notes else err) from err
     seconds = time.perf_counter() - start
     return _finish(problem, layout, z, history, seconds, check, cvodes)
 

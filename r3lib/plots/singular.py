@@ -82,3 +82,36 @@ def split_singular_figure(rejected, certified, joint: int) -> Figure:
     bottom.set_xlabel("t [s]")
     top.legend(loc="lower left", fontsize=8)
     return fig
+
+
+def singular_fit_figure(sol, joint: int) -> Figure:
+    """Does a singular arc of joint ``joint`` (1-based) fit the collocation ``sol``?  Top: the
+    collocation's control u_j (dots) and, where joint j is off its velocity bound, |u_j| of the
+    singular control that the collocation's states and adjoints give
+    (:func:`~r3lib.indirect.singular_estimates.singular_estimates`), both relative to u_max, with
+    the points where the Legendre-Clebsch condition fails marked; bottom: |W_j| of the collocation
+    relative to its largest value.  Lines carry the ``gid`` ``"collocation"``, ``"singular control"``,
+    ``"legendre fails"`` and ``"switching"``."""
+    from ..indirect.singular_estimates import singular_estimates
+
+    j = joint - 1
+    t, ratio, kelley = singular_estimates(sol, j)
+    w = np.abs(sol.switching_functions()[:, j])
+    fig = Figure(figsize=(8, 5.2), layout="constrained")
+    top, bottom = fig.subplots(2, 1, sharex=True)
+    top.semilogy(sol.t, np.maximum(np.abs(sol.u[:, j]) / sol.problem.umax, W_FLOOR), ".", ms=4, color="0.5",
+                 label=f"collocation $|u_{joint}|$", gid="collocation")
+    gaps = np.flatnonzero(np.diff(np.searchsorted(sol.t, t)) > 1) + 1  # no line across the points left out
+    top.semilogy(np.insert(t, gaps, np.nan), np.insert(np.abs(ratio), gaps, np.nan), ".-", ms=3, lw=1.0,
+                 color="tab:blue", label="singular control from its adjoints", gid="singular control")
+    bad = kelley < 0
+    top.semilogy(t[bad], np.abs(ratio[bad]), "x", ms=5, color="tab:red", label="Legendre-Clebsch condition fails",
+                 gid="legendre fails")
+    top.axhline(1.0, color="k", lw=0.8)
+    top.set_ylim(1e-2, 1e4)
+    top.set_ylabel(r"$|u_%d| / u_{max}$" % joint)
+    top.legend(loc="upper left", fontsize=8)
+    bottom.semilogy(sol.t, np.maximum(w / w.max(), W_FLOOR), ".-", ms=3, lw=0.8, color="tab:purple", gid="switching")
+    bottom.set_ylabel(r"$|W_%d| / \max |W_%d|$" % (joint, joint))
+    bottom.set_xlabel("t [s]")
+    return fig

@@ -1,0 +1,114 @@
+"""Does a singular arc fit?  The singular control and the generalized Legendre-Clebsch condition
+evaluated on estimates of the state and the adjoints, before or instead of solving the BVP (issue 12).
+
+On a singular arc of joint j, W~_j = dW~_j/dt = 0 and u_j follows from d^2 W~_j/dt^2 = 0; the arc
+is of order 1 and -d(d^2 W~_j/dt^2)/du_j >= 0 is necessary (Kelley;
+:func:`~r3lib.indirect.conditions.singular_derivatives`).  Both are functions of (x, lambda) alone,
+so the collocation's state and adjoint estimates (Remark 5) already tell whether a singular arc of
+u_j fits where its control lies inside its bounds: where the singular control they give lies far
+beyond u_max, or the condition fails, the interior control is not a singular arc of order 1.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from ..problem import Problem
+from . import conditions as cond
+from .bvp import Layout
+
+SINGULAR_REACH = 2.0
+"""A singular control beyond this multiple of u_max at a shooting node of the guess is far outside
+what the collocation's interior control suggests (:func:`singular_guess_notes`)."""
+
+
+def _segment_start(problem: Problem, layout: Layout, z: np.ndarray, s: int) -> np.ndarray:
+    """y = (x, lambda, 0, 0) at the start of segment ``s`` of the unknowns ``z``."""
+    y = np.r_[problem.x0[: cond.NX], z[:6]] if s == 0 else z[layout.node(s)]
+    return np.r_[y, 0.0, 0.0]
+
+
+def _singular_runs(layout: Layout) -> list[tuple[int, list[int]]]:
+    """(joint, segment indices) of each run of consecutive segments on which the joint (0-based) is singular."""
+    runs: list[tuple[int, list[int]]] = []
+    for s, seg in enumerate(layout.segments):
+        for j in cond.singular_joints(seg.law):
+            last = next((r for r in reversed(runs) if r[0] == j), None)
+            if last is not None and last[1][-1] == s - 1:
+                last[1].append(s)
+            else:
+                runs.append((j, [s]))
+    return runs
+
+
+def singular_check(problem: Problem, law, y: np.ndarray, j: int) -> tuple[float, float]:
+    """(u_j / u_max, -d(phi2)/du_j) at y = (x, lambda, 0, 0) on an arc of ``law`` on which joint j
+    (0-based) is singular: its singular control from phi2 = 0 relative to the bound, and the value
+    of the generalized Legendre-Clebsch condition, >= 0 where it holds
+    (:func:`~r3lib.indirect.conditions.singular_derivatives`)."""
+    u = float(np.array(cond.arc_functions(problem, law).controls(y)[0]).ravel()[j])
+    gain = np.atleast_2d(np.array(cond.singular_functions(problem, law)(y)[2]))
+    k = cond.singular_joints(law).index(j)
+    return u / problem.umax, float(-gain[k, k])
+
+
+def _singular_at(problem: Problem, layout: Layout, z: np.ndarray, s: int, j: int) -> tuple[float, bool]:
+    """|u_j| / u_max of the singular control of joint j (0-based) at the start of segment ``s`` of
+    ``z``, and whether the generalized Legendre-Clebsch condition holds there."""
+    ratio, kelley = singular_check(problem, layout.segments[s].law, _segment_start(problem, layout, z, s), j)
+    return abs(ratio), kelley >= 0
+
+
+def singular_guess_notes(problem: Problem, layout: Layout, z: np.ndarray) -> list[str]:
+    """Why a singular arc's BVP may not converge from the guess ``z``: the singular control and the
+    generalized Legendre-Clebsch condition (:func:`~r3lib.indirect.conditions.singular_derivatives`)
+    at each singular arc's shooting nodes, on the collocation's state and adjoint estimates.  A note
+    for each arc on which at every node the singular control lies beyond :data:`SINGULAR_REACH`
+    u_max or the condition fails: by those estimates the collocation's interior control there is
+    not a singular arc of order 1 (rather switches of a control whose switching function is nearly
+    zero, which the grid does not resolve)."""
+    notes, times = [], np.r_[0.0, layout.structure.switching_times]
+    for j, segs in _singular_runs(layout):
+        at = [_singular_at(problem, layout, z, s, j) for s in segs]
+        if all(reach > SINGULAR_REACH or not legendre for reach, legendre in at):
+            start = times[layout.segments[segs[0]].interval]
+            notes.append(f"no singular arc of u{j + 1} from t = {start:.4g} s by the collocation's adjoints: at each of "
+                         f"its {len(segs)} shooting nodes the singular control lies beyond {SINGULAR_REACH:g} u_max "
+                         f"(up to {max(r for r, _ in at):.2g} u_max) or violates the Legendre-Clebsch condition "
+                         f"(at {sum(not g for _, g in at)} of them)")
+    return notes
+
+
+def collocation_law(sol, joint: int, tol: float = 1e-5) -> list[tuple[str, str, str] | None]:
+    """At each grid point of the collocation ``sol``: the law with joint ``joint`` (0-based) singular
+    and the others on their velocity bounds where |qd_i| is within ``tol`` of it, else on the bang
+    arc of their control's sign; None where the joint itself is on its velocity bound."""
+    qd = sol.x[:, 3:6]
+    qd_max = np.inf if sol.problem.qd_max is None else np.asarray(sol.problem.qd_max)
+    laws = []
+    for k in range(len(sol.t)):
+        on = np.abs(qd[k]) >= qd_max - tol
+        laws.append(None if on[joint] else tuple(
+            "singular" if i == joint else (f"velocity{'+' if qd[k, i] > 0 else '-'}" if on[i]
+                                           else f"bang{'+' if sol.u[k, i] > 0 else '-'}") for i in range(3)))
+    return laws
+
+
+BOUND_BAND = 1e-3
+"""|qd_i| this close to its bound (rad/s) counts as on it for :func:`singular_estimates`: on a
+velocity-bound arc the collocation's qd_i leaves the bound by up to about 1e-4 at every other grid
+point (Remark 4's oscillation), which the reader's 1e-5 takes for points off the arc."""
+
+
+def singular_estimates(sol, joint: int, tol: float = BOUND_BAND) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(t, u_j / u_max, -d(phi2)/du_j) of the singular control of joint ``joint`` (0-based) at the grid
+    points of the collocation ``sol`` where the joint is off its velocity bound (by more than
+    ``tol``) and not both others ride theirs, with the laws of :func:`collocation_law`, on the
+    collocation's state and adjoint estimates."""
+    rows = []
+    for k, law in enumerate(collocation_law(sol, joint, tol)):
+        if law is None or all(cond.law_kind(e) == "velocity" for i, e in enumerate(law) if i != joint):
+            continue  # both others riding: minimum time leaves u_j free there (a cruise)
+        y = np.r_[sol.x[k, : cond.NX], sol.costate[k, : cond.NX], 0.0, 0.0]
+        rows.append((sol.t[k], *singular_check(sol.problem, law, y, joint)))
+    t, ratio, kelley = (np.array(c) for c in zip(*rows)) if rows else (np.array([]),) * 3
+    return t, ratio, kelley
