@@ -80,7 +80,7 @@ def split_singular_figure(rejected, certified, joint: int) -> Figure:
     top.set_ylabel(f"$u_{joint}$ [V]")
     bottom.set_ylabel(rf"$|\tilde W_{joint}|$")
     bottom.set_xlabel("t [s]")
-    top.legend(loc="lower left", fontsize=8)
+    fig.legend(loc="outside upper center", ncols=3, fontsize=8)
     return fig
 
 
@@ -103,14 +103,15 @@ def singular_fit_figure(sol, joint: int) -> Figure:
                  label=f"collocation $|u_{joint}|$", gid="collocation")
     gaps = np.flatnonzero(np.diff(np.searchsorted(sol.t, t)) > 1) + 1  # no line across the points left out
     top.semilogy(np.insert(t, gaps, np.nan), np.insert(np.abs(ratio), gaps, np.nan), ".-", ms=3, lw=1.0,
-                 color="tab:blue", label="singular control from its adjoints", gid="singular control")
+                 color="tab:blue", label="singular control, from the collocation's states and adjoints",
+                 gid="singular control")
     bad = kelley < 0
-    top.semilogy(t[bad], np.abs(ratio[bad]), "x", ms=5, color="tab:red", label="Legendre-Clebsch condition fails",
-                 gid="legendre fails")
+    top.semilogy(t[bad], np.abs(ratio[bad]), "x", ms=5, color="tab:red",
+                 label="Kelley (Legendre-Clebsch) condition fails", gid="legendre fails")
     top.axhline(1.0, color="k", lw=0.8)
     top.set_ylim(1e-2, 1e4)
     top.set_ylabel(r"$|u_%d| / u_{max}$" % joint)
-    top.legend(loc="upper left", fontsize=8)
+    fig.legend(loc="outside upper center", ncols=3, fontsize=8)
     bottom.semilogy(sol.t, np.maximum(w / w.max(), W_FLOOR), ".-", ms=3, lw=0.8, color="tab:purple", gid="switching")
     bottom.set_ylabel(r"$|W_%d| / \max |W_%d|$" % (joint, joint))
     bottom.set_xlabel("t [s]")
