@@ -68,13 +68,16 @@ def maneuvers(count: int, seed: int) -> list[dict]:
             for k in range(count)]
 
 
+NO_SINGULAR_FIT = "no singular arc of u"
+"""How the note of :func:`r3lib.indirect.singular_estimates.singular_guess_notes` begins."""
+
 SINGULAR_REASONS = (
     ("next to a velocity bound or an end point", "start or end of a part"),
     ("its junction and another event in one grid interval", "fall together"),
     ("its control does not appear in d2W~/dt2 (higher order, or not determined by minimum time)",
      "does not appear in d2W"),
     ("Newton did not converge, and by the collocation's adjoints no singular arc fits (its control beyond "
-     "2 u_max, or against the Legendre-Clebsch condition, at every node of an arc)", "no singular arc of u"),
+     "2 u_max, or against the Legendre-Clebsch condition, at every node of an arc)", NO_SINGULAR_FIT),
     ("Newton did not converge", "ConvergenceError"),
     ("the singular control exceeds its bound", "exceeds its bound"),
     ("verification failed", "violates the necessary conditions"),
@@ -92,7 +95,8 @@ def classify(certified: bool, reason: str | None) -> str:
     singular = singular_attempts(attempts)
     plain_singular = [a for a in singular if "bridging" not in a.split(":")[0]]  # the default reader's
     if singular:
-        last = (plain_singular or singular)[-1]
+        noted = [a for a in singular if NO_SINGULAR_FIT in a]  # the adjoints fit no singular arc of one of them
+        last = (noted or plain_singular or singular)[-1]
         word = next((label for label, phrase in SINGULAR_REASONS if phrase in last), last[:60])
         as_cruise = "read as cruises" in last.split(":")[0]  # beside two riding joints (r3lib.indirect.cruise)
         return ("singular arc read as a cruise beside two riding joints: " if as_cruise else "singular arc tried: ") + word

@@ -330,6 +330,6 @@ def test_a_singular_bvp_that_does_not_converge_reports_the_test_at_its_guess(mon
         raise ConvergenceError("damped Newton failed", {"z": z})
 
     monkeypatch.setattr(solution, "damped_newton", fails)
-    with pytest.raises(ConvergenceError, match=r"damped Newton failed; no singular arc of u1 from t = 0.1 s") as err:
+    with pytest.raises(ConvergenceError, match=r"damped Newton failed, and no singular arc of u1 from t = 0.1 s") as err:
         solution.shoot(PAPER, structure, z, nodes=12)
     assert err.value.diagnostics["z"] is z

@@ -173,7 +173,7 @@ def shoot(problem: Problem, structure: Structure, guess, nodes: int = 15,
         z, history = damped_newton(residual, z0, layout.floors(), options, positive_lengths(layout.lengths))
     except ConvergenceError as err:
         notes = singular_guess_notes(problem, layout, z0)
-        raise (ConvergenceError(f"{err}; {'; '.join(notes)}", err.diagnostics) if notes else err) from err
+        raise (ConvergenceError(f"{err}, and {' and '.join(notes)}", err.diagnostics) if notes else err) from err
     seconds = time.perf_counter() - start
     return _finish(problem, layout, z, history, seconds, check, cvodes)
 
