@@ -262,37 +262,40 @@ def test_a_defect_of_one_hypothesis_leaves_the_maneuver_its_result(monkeypatch):
     assert outcome.finest.stats.grid == 13
 
 
-def synthetic_collocation(n: int = 6):
-    """A stand-in for a collocation solution of the paper's problem: joint 1 on its upper velocity
-    bound at the middle points, joint 3 on its lower one at the last two, adjoints of point()."""
+def synthetic_collocation(n: int = 8):
+    """A stand-in for a collocation solution of the paper's problem, adjoints of point(): joint 2 on
+    its velocity bound at point 1, joint 1 on its upper one at points 2 to 4 (off it by 1e-3 at
+    point 3, Remark 4's oscillation), joint 3 on its lower one from point 5 on."""
     from types import SimpleNamespace
 
     y = point(("singular", "bang-", "bang+"), 2)
     x = np.tile(np.r_[y[:6], 0.0], (n, 1))
-    x[2:4, 3] = PAPER.qd_max[0]
-    x[4:, 5] = -PAPER.qd_max[2]
-    x[1, 4] = PAPER.qd_max[1] - 1e-4  # joint 2 within BOUND_BAND of its bound at point 1
+    x[1, 4] = PAPER.qd_max[1]
+    x[2:5, 3] = PAPER.qd_max[0]
+    x[3, 3] -= 1e-3
+    x[5:, 5] = -PAPER.qd_max[2]
     u = np.tile([3.0, -2.0, 1.0], (n, 1))
     w = np.tile([1.0, 1e-3, 0.5], (n, 1))
     return SimpleNamespace(t=np.linspace(0, 0.5, n), x=x, u=u, costate=np.tile(np.r_[y[6:12], 0.0], (n, 1)),
-                           problem=PAPER, switching_functions=lambda: w)
+                           problem=PAPER, switching_functions=lambda: w,
+                           bound_multipliers={"qd": np.zeros((n, 3))})
 
 
 def test_collocation_law_reads_the_bounds_and_the_control_signs_at_each_grid_point():
     from r3lib.indirect.singular_estimates import collocation_law
 
-    laws = collocation_law(synthetic_collocation(), 1, tol=1e-3)
+    laws = collocation_law(synthetic_collocation(), 1)
     assert laws[0] == ("bang+", "singular", "bang+")
     assert laws[1] is None  # joint 2 itself on its bound
-    assert laws[2] == laws[3] == ("velocity+", "singular", "bang+")
-    assert laws[4] == ("bang+", "singular", "velocity-")
+    assert laws[2] == laws[3] == laws[4] == ("velocity+", "singular", "bang+")  # point 3 bridged
+    assert laws[5] == ("bang+", "singular", "velocity-")
 
 
 def test_singular_estimates_leave_out_the_points_where_the_joint_or_both_others_ride_their_bounds():
-    sol = synthetic_collocation(8)
-    sol.x[6:, 3] = PAPER.qd_max[0]  # joints 1 and 3 both ride at the last two points: a cruise of joint 2
+    sol = synthetic_collocation()
+    sol.x[6:, 3] = PAPER.qd_max[0]  # joints 1 and 3 both ride from point 5 on (5 bridged): a cruise of joint 2
     t, ratio, kelley = singular_estimates(sol, 1)
-    assert list(t) == list(sol.t[[0, 2, 3, 4, 5]])
+    assert list(t) == list(sol.t[[0, 2, 3, 4]])
     from r3lib.indirect.singular_estimates import singular_check
 
     y = np.r_[sol.x[0, :6], sol.costate[0, :6], 0.0, 0.0]
@@ -300,10 +303,25 @@ def test_singular_estimates_leave_out_the_points_where_the_joint_or_both_others_
     assert np.all(np.isfinite(ratio)) and np.all(np.isfinite(kelley))
 
 
+def test_bdd_adjoints_shift_lambda_qd_on_velocity_bound_runs_by_eta():
+    """lambda_qd1 = lambda~_qd1 - 2 qd1 eta1 on joint 1's run (points 2 to 4), eta1 from the bound
+    multiplier at its inner point 3; unchanged elsewhere (Remark 5)."""
+    from r3lib.indirect.singular_estimates import bdd_adjoints
+
+    sol = synthetic_collocation()
+    sol.bound_multipliers["qd"][3, 0] = 0.2
+    lam = bdd_adjoints(sol)
+    eta = 0.2 / (2 * sol.x[3, 3])
+    for k in (2, 3):
+        assert lam[k, 3] == pytest.approx(sol.costate[k, 3] - 2 * sol.x[k, 3] * eta, rel=1e-12)
+    assert np.array_equal(np.delete(lam, [2, 3], axis=0), np.delete(sol.costate[:, :6], [2, 3], axis=0))
+    assert np.array_equal(lam[:, [0, 1, 2, 4, 5]], sol.costate[:, [0, 1, 2, 4, 5]])
+
+
 def test_singular_fit_figure_draws_the_estimates_and_marks_where_kelley_fails():
     from r3lib.plots.singular import singular_fit_figure
 
-    sol = synthetic_collocation(8)
+    sol = synthetic_collocation()
     fig = singular_fit_figure(sol, 2)
     top = fig.axes[0]
     lines = {line.get_gid(): line for line in top.get_lines()}

@@ -15,6 +15,7 @@ import numpy as np
 from ..problem import Problem
 from . import conditions as cond
 from .bvp import Layout
+from .guess import bdd_from_direct, eta_from_bound_multipliers
 
 SINGULAR_REACH = 2.0
 """A singular control beyond this multiple of u_max at a shooting node of the guess is far outside
@@ -78,37 +79,68 @@ def singular_guess_notes(problem: Problem, layout: Layout, z: np.ndarray) -> lis
     return notes
 
 
-def collocation_law(sol, joint: int, tol: float = 1e-5) -> list[tuple[str, str, str] | None]:
+ON_BOUND = 1e-5
+"""|qd_i| this close to its bound (rad/s) is on it, as for the structure reader (``Tolerances.state``)."""
+
+
+def on_velocity_bounds(sol, tol: float = ON_BOUND) -> np.ndarray:
+    """(N, 3) mask of the grid points of the collocation ``sol`` on a velocity bound: within ``tol``
+    of it, or a single point between two such points of the same joint (on a velocity-bound arc the
+    collocation's qd_i leaves the bound at every other grid point, Remark 4's oscillation: by 5e-4
+    to 1.2e-3 rad/s on qd2's arc of maneuver 9 of ``benchmarks/maneuvers.py``, 81 points)."""
+    if sol.problem.qd_max is None:
+        return np.zeros((len(sol.t), 3), dtype=bool)
+    on = np.abs(sol.x[:, 3:6]) >= np.asarray(sol.problem.qd_max) - tol
+    bridged = on.copy()
+    bridged[1:-1] |= on[:-2] & on[2:]
+    return bridged
+
+
+def collocation_law(sol, joint: int, tol: float = ON_BOUND) -> list[tuple[str, str, str] | None]:
     """At each grid point of the collocation ``sol``: the law with joint ``joint`` (0-based) singular
-    and the others on their velocity bounds where |qd_i| is within ``tol`` of it, else on the bang
-    arc of their control's sign; None where the joint itself is on its velocity bound."""
-    qd = sol.x[:, 3:6]
-    qd_max = np.inf if sol.problem.qd_max is None else np.asarray(sol.problem.qd_max)
+    and the others on their velocity bounds where :func:`on_velocity_bounds` says so, else on the
+    bang arc of their control's sign; None where the joint itself is on its velocity bound."""
+    qd, mask = sol.x[:, 3:6], on_velocity_bounds(sol, tol)
     laws = []
     for k in range(len(sol.t)):
-        on = np.abs(qd[k]) >= qd_max - tol
+        on = mask[k]
         laws.append(None if on[joint] else tuple(
             "singular" if i == joint else (f"velocity{'+' if qd[k, i] > 0 else '-'}" if on[i]
                                            else f"bang{'+' if sol.u[k, i] > 0 else '-'}") for i in range(3)))
     return laws
 
 
-BOUND_BAND = 1e-3
-"""|qd_i| this close to its bound (rad/s) counts as on it for :func:`singular_estimates`: on a
-velocity-bound arc the collocation's qd_i leaves the bound by up to about 1e-4 at every other grid
-point (Remark 4's oscillation), which the reader's 1e-5 takes for points off the arc."""
+def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
+    """(first, last) indices of each run of two or more consecutive True entries of ``mask``."""
+    edges = np.flatnonzero(np.diff(np.r_[0, mask.astype(int), 0]))
+    return [(a, b - 1) for a, b in zip(edges[::2], edges[1::2]) if b - 1 > a]
 
 
-def singular_estimates(sol, joint: int, tol: float = BOUND_BAND) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def bdd_adjoints(sol, tol: float = ON_BOUND) -> np.ndarray:
+    """(N, 6) adjoint estimates of the collocation ``sol`` in the BDD form of the BVP: on every run of
+    grid points on a velocity bound (:func:`on_velocity_bounds`), lambda = lambda~ - eta_i grad_x S_{3+i}
+    with eta_i from the collocation's bound multipliers (Remark 5,
+    :func:`~r3lib.indirect.guess.bdd_from_direct`); the direct-adjoining estimates elsewhere
+    (angle-bound arcs are not converted)."""
+    x, qd, on = sol.x[:, : cond.NX], sol.x[:, 3:6], on_velocity_bounds(sol, tol)
+    eta = np.zeros((len(sol.t), 3))
+    for i in range(3):
+        for a, b in _runs(on[:, i]):
+            eta[:, i] += eta_from_bound_multipliers(sol.t, qd[:, i], sol.bound_multipliers["qd"][:, i], a, b)
+    kinds = ["velocity" if np.any(eta[:, i]) else None for i in range(3)]
+    return bdd_from_direct(sol.costate[:, : cond.NX], x, eta, kinds)
+
+
+def singular_estimates(sol, joint: int, tol: float = ON_BOUND) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(t, u_j / u_max, -d(phi2)/du_j) of the singular control of joint ``joint`` (0-based) at the grid
-    points of the collocation ``sol`` where the joint is off its velocity bound (by more than
-    ``tol``) and not both others ride theirs, with the laws of :func:`collocation_law`, on the
-    collocation's state and adjoint estimates."""
-    rows = []
+    points of the collocation ``sol`` where the joint is off its velocity bound and not both others
+    ride theirs (:func:`on_velocity_bounds`), with the laws of :func:`collocation_law`, on the
+    collocation's states and its adjoint estimates in the BDD form (:func:`bdd_adjoints`)."""
+    rows, lam = [], bdd_adjoints(sol, tol)
     for k, law in enumerate(collocation_law(sol, joint, tol)):
         if law is None or all(cond.law_kind(e) == "velocity" for i, e in enumerate(law) if i != joint):
             continue  # both others riding: minimum time leaves u_j free there (a cruise)
-        y = np.r_[sol.x[k, : cond.NX], sol.costate[k, : cond.NX], 0.0, 0.0]
+        y = np.r_[sol.x[k, : cond.NX], lam[k], 0.0, 0.0]
         rows.append((sol.t[k], *singular_check(sol.problem, law, y, joint)))
     t, ratio, kelley = (np.array(c) for c in zip(*rows)) if rows else (np.array([]),) * 3
     return t, ratio, kelley
