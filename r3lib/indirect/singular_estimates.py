@@ -87,7 +87,7 @@ def on_velocity_bounds(sol, tol: float = ON_BOUND) -> np.ndarray:
     """(N, 3) mask of the grid points of the collocation ``sol`` on a velocity bound: within ``tol``
     of it, or a single point between two such points of the same joint (on a velocity-bound arc the
     collocation's qd_i leaves the bound at every other grid point, Remark 4's oscillation: by 5e-4
-    to 1.2e-3 rad/s on qd2's arc of maneuver 9 of ``benchmarks/maneuvers.py``, 81 points)."""
+    to 7.4e-3 rad/s on qd2's two arcs of maneuver 9 of ``benchmarks/maneuvers.py``, 81 points)."""
     if sol.problem.qd_max is None:
         return np.zeros((len(sol.t), 3), dtype=bool)
     on = np.abs(sol.x[:, 3:6]) >= np.asarray(sol.problem.qd_max) - tol
