@@ -15,6 +15,7 @@ import numpy as np
 from ..problem import Problem
 from . import conditions as cond
 from .bvp import Layout
+from .grid_runs import true_runs
 from .guess import bdd_from_direct, eta_from_bound_multipliers
 
 SINGULAR_REACH = 2.0
@@ -22,7 +23,7 @@ SINGULAR_REACH = 2.0
 what the collocation's interior control suggests (:func:`singular_guess_notes`)."""
 
 
-def _segment_start(problem: Problem, layout: Layout, z: np.ndarray, s: int) -> np.ndarray:
+def segment_start(problem: Problem, layout: Layout, z: np.ndarray, s: int) -> np.ndarray:
     """y = (x, lambda, 0, 0) at the start of segment ``s`` of the unknowns ``z``."""
     y = np.r_[problem.x0[: cond.NX], z[:6]] if s == 0 else z[layout.node(s)]
     return np.r_[y, 0.0, 0.0]
@@ -55,7 +56,7 @@ def singular_check(problem: Problem, law, y: np.ndarray, j: int) -> tuple[float,
 def _singular_at(problem: Problem, layout: Layout, z: np.ndarray, s: int, j: int) -> tuple[float, bool]:
     """|u_j| / u_max of the singular control of joint j (0-based) at the start of segment ``s`` of
     ``z``, and whether the generalized Legendre-Clebsch condition holds there."""
-    ratio, kelley = singular_check(problem, layout.segments[s].law, _segment_start(problem, layout, z, s), j)
+    ratio, kelley = singular_check(problem, layout.segments[s].law, segment_start(problem, layout, z, s), j)
     return abs(ratio), kelley >= 0
 
 
@@ -110,12 +111,6 @@ def collocation_law(sol, joint: int, tol: float = ON_BOUND) -> list[tuple[str, s
     return laws
 
 
-def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
-    """(first, last) indices of each run of two or more consecutive True entries of ``mask``."""
-    edges = np.flatnonzero(np.diff(np.r_[0, mask.astype(int), 0]))
-    return [(a, b - 1) for a, b in zip(edges[::2], edges[1::2]) if b - 1 > a]
-
-
 def bdd_adjoints(sol, tol: float = ON_BOUND) -> np.ndarray:
     """(N, 6) adjoint estimates of the collocation ``sol`` in the BDD form of the BVP: on every run of
     grid points on a velocity bound (:func:`on_velocity_bounds`), lambda = lambda~ - eta_i grad_x S_{3+i}
@@ -125,7 +120,7 @@ def bdd_adjoints(sol, tol: float = ON_BOUND) -> np.ndarray:
     x, qd, on = sol.x[:, : cond.NX], sol.x[:, 3:6], on_velocity_bounds(sol, tol)
     eta = np.zeros((len(sol.t), 3))
     for i in range(3):
-        for a, b in _runs(on[:, i]):
+        for a, b in (r for r in true_runs(on[:, i]) if r[1] > r[0]):  # two points or more
             eta[:, i] += eta_from_bound_multipliers(sol.t, qd[:, i], sol.bound_multipliers["qd"][:, i], a, b)
     kinds = ["velocity" if np.any(eta[:, i]) else None for i in range(3)]
     return bdd_from_direct(sol.costate[:, : cond.NX], x, eta, kinds)

@@ -22,7 +22,7 @@ from .cruise import CRUISE_CRITERION, cruise_joints
 from .guess import initial_guess
 from .integrators import NXL, CvodesOptions
 from .newton import NewtonOptions, NewtonRecord, damped_newton, positive_lengths
-from .singular_estimates import singular_guess_notes
+from .singular_estimates import segment_start, singular_guess_notes
 from .structure import Structure
 from .trajectory import Trajectory, dense_trajectory, with_cruise_connections
 from .verification import failed_checks, verify
@@ -212,8 +212,8 @@ def check_singular_order(problem: Problem, layout: Layout, z: np.ndarray) -> Non
         joints = cond.singular_joints(seg.law)
         if not joints:
             continue
-        y = np.r_[problem.x0[: cond.NX], z[:6]] if s == 0 else z[layout.node(s)]
-        gain = np.atleast_2d(np.array(cond.singular_functions(problem, seg.law)(np.r_[y, 0.0, 0.0])[2]))
+        y = segment_start(problem, layout, z, s)
+        gain = np.atleast_2d(np.array(cond.singular_functions(problem, seg.law)(y)[2]))
         smallest = float(np.min(np.abs(np.linalg.eigvals(gain))))
         if not smallest >= SINGULAR_GAIN_FLOOR:
             names = ", ".join(f"u{j + 1}" for j in joints)

@@ -80,7 +80,7 @@ def split_singular_figure(rejected, certified, joint: int) -> Figure:
     top.set_ylabel(f"$u_{joint}$ [V]")
     bottom.set_ylabel(rf"$|\tilde W_{joint}|$")
     bottom.set_xlabel("t [s]")
-    fig.legend(loc="outside upper center", ncols=3, fontsize=8)
+    top.legend(loc="lower left", fontsize=8)
     return fig
 
 
