@@ -18,7 +18,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from .collocation import PAPER_GRIDS, CollocationSolution, InfeasibleProblemError, refine, solve_collocation
-from .collocation.dircol import solve_or_regularized
+from .collocation.dircol import LIMIT_EPSILONS, regularized_chain, solve_or_regularized
 from .collocation.transcription import refined_grid
 from .errors import ConvergenceError, StructureError
 from .indirect import CrossCheck, NewtonOptions, ShootingSolution, Structure, Tolerances, read_structure, shoot
@@ -27,6 +27,7 @@ from .indirect.cruise import singular_as_cruise
 from .indirect.hypotheses import CRUISE_NOISY_SWITCHING  # noqa: F401 (chapter 5 imports it from here)
 from .indirect.hypotheses import CRUISE_SWITCHING, FREE_BOUNDS_TOLERANCES, READER_TOLERANCES, SINGULAR_TOLERANCES
 from .indirect.regularization import bracket, regularized
+from .indirect.singular_estimates import bang_for_unfit_singular
 from .indirect.structure_update import arc_kinds, shoot_and_update
 from .problem import Problem
 
@@ -277,8 +278,9 @@ def _not_shrinking(spans: list) -> bool:
 
 
 def _attempt(problem: Problem, sols: list, tol: Tolerances, nodes: int, options: NewtonOptions,
-             attempts: list, tried: list) -> tuple[HybridResult | None, list, list]:
-    """One structure hypothesis on the last mesh: read it with ``tol``, shoot, verify.  Returns the
+             attempts: list, tried: list, transform=None) -> tuple[HybridResult | None, list, list]:
+    """One structure hypothesis on the last mesh: read it with ``tol`` (then changed by
+    ``transform(solution, structure)``, skipped where that gives None), shoot, verify.  Returns the
     certified result or None, the times where it met trouble, and the interior-control times."""
     sol = sols[-1]
     label = f"{sol.stats.grid} points{_reader_label(tol)}"
@@ -291,7 +293,15 @@ def _attempt(problem: Problem, sols: list, tol: Tolerances, nodes: int, options:
         attempts.append(f"{label}: internal error of the structure reader (please report): "
                         f"{type(err).__name__}: {err}")
         return None, [], []
-    if structure.has_singular_arcs and (cruise := singular_as_cruise(structure)) is not None:
+    try:
+        structure = structure if transform is None else transform(sol, structure)
+        if structure is None:
+            return None, [], []
+        cruise = singular_as_cruise(structure) if structure.has_singular_arcs else None
+    except StructureError as err:  # e.g. two cruises that overlap
+        attempts.append(f"{label}: its arcs cannot be changed so: {err}")
+        return None, [], []
+    if cruise is not None:
         structure, label = cruise, f"{label}, singular arcs beside two riding joints read as cruises"
     if structure.arcs in tried:
         return None, [], []
@@ -345,6 +355,41 @@ def _refined_collocation(problem: Problem, sol: CollocationSolution, where: list
     return replace(reg, problem=problem, objective=float(reg.tf))
 
 
+LIMIT_GRID = 321
+"""Grid points of the regularized collocations from which :func:`solve` reads a minimum-time
+structure last (:func:`_regularized_limit`)."""
+
+
+def _regularized_limit(problem: Problem, sols: list, nodes: int, options: NewtonOptions, attempts: list,
+                       tried: list) -> tuple[HybridResult | None, CollocationSolution | None]:
+    """The structure hypotheses of a minimum time once more, read from the collocation of
+    tf + epsilon int sum u^2 for the smallest epsilon of LIMIT_EPSILONS on LIMIT_GRID points (each
+    control unique, so that a joint that hardly affects tf switches where its tiny switching function
+    does instead of wandering inside its bounds), the singular hypotheses also with their unfit
+    singular arcs read as bang arcs of either side (:func:`bang_for_unfit_singular`).  Returns the certified result
+    (or None) and that collocation, relabelled as the minimum time's."""
+    chain = regularized_chain(problem, LIMIT_GRID, sols[-1])
+    if not chain:
+        attempts.append(f"collocation of tf + {LIMIT_EPSILONS[0]:g} int sum u^2 on {LIMIT_GRID} points failed")
+        return None, None
+    limit = replace(chain[-1], problem=problem, objective=float(chain[-1].tf))
+    first, result = len(attempts), None
+    for tol in READER_TOLERANCES + FREE_BOUNDS_TOLERANCES + SINGULAR_TOLERANCES:
+        for transform in (None, bang_for_unfit_singular, _opposite_bang) if tol.singular else (None,):
+            result, _, _ = _attempt(problem, sols + [limit], tol, nodes, options, attempts, tried, transform)
+            if result is not None:
+                break
+        if result is not None:
+            break
+    eps = chain[-1].problem.epsilon
+    attempts[first:] = [f"collocation of tf + {eps:g} int sum u^2, {a}" for a in attempts[first:]]
+    return result, limit
+
+
+def _opposite_bang(sol: CollocationSolution, structure: Structure) -> Structure | None:
+    return bang_for_unfit_singular(sol, structure, opposite=True)
+
+
 def solve(problem: Problem, grids=PAPER_GRIDS, rounds: int = REFINEMENT_ROUNDS, nodes: int = 15,
           options: NewtonOptions = NewtonOptions(), regularize: bool = True) -> Outcome:
     """The hybrid method for any maneuver: collocation on ``grids``, then on each mesh the
@@ -354,7 +399,8 @@ def solve(problem: Problem, grids=PAPER_GRIDS, rounds: int = REFINEMENT_ROUNDS, 
     collocation is solved again, warm-started, up to ``rounds`` times.  On the last mesh, where
     a minimum-time control lies between its bounds, the hypotheses of
     :data:`SINGULAR_TOLERANCES` (singular arcs) come last, after those of
-    :data:`FREE_BOUNDS_TOLERANCES` (long cruises).
+    :data:`FREE_BOUNDS_TOLERANCES` (long cruises); then all of them once more, read from a
+    regularized collocation (:func:`_regularized_limit`).
 
     Returns a certified :class:`Outcome`, or the finest collocation with the reasons; for minimum
     time (with ``regularize``) also the outcome of the regularized problem with
@@ -390,6 +436,10 @@ def solve(problem: Problem, grids=PAPER_GRIDS, rounds: int = REFINEMENT_ROUNDS, 
         result, _, _ = _attempt(problem, sols, tol, nodes, options, attempts, tried)
         if result is not None:
             return Outcome(problem, sols, result, attempts)
+    if timed and interior:
+        result, limit = _regularized_limit(problem, sols, nodes, options, attempts, tried)
+        if result is not None:
+            return Outcome(problem, sols + [limit], result, attempts)
     fallback = None
     if problem.objective == "time" and regularize:
         try:

@@ -215,3 +215,41 @@ def test_sympy_derivation_of_the_held_junctions():
     assert f["dH_handover"] != 0  # not continuous for free
     assert "nu" not in {str(v) for v in f["dH_handover"].free_symbols}
     assert isinstance(f["eta_held"], sp.Expr)
+
+
+def _overshooting_trial(u3_at_entry: float) -> SimpleNamespace:
+    """A rejected trial: qd3 enters its upper bound at 0.40 from u3 = +u_max, its boundary control
+    u3_at_entry (u_max = 1 here) until u2's bang arc [0.39, 0.41] ends, within bounds after."""
+    tf = 1.0
+    arcs = (Arc("control-bound", 1, 0, tf, 1),
+            Arc("control-bound", 2, 0, 0.39, -1), Arc("control-bound", 2, 0.39, 0.41, 1),
+            Arc("control-bound", 2, 0.41, tf, -1),
+            Arc("control-bound", 3, 0, 0.40, 1), Arc("velocity-bound", 3, 0.40, 0.50, 1),
+            Arc("control-bound", 3, 0.50, tf, -1))
+    t = np.linspace(0, tf, 1001)
+    u = np.ones((len(t), 3))
+    u[(t > 0.40) & (t < 0.41), 2] = u3_at_entry
+    u[(t >= 0.41) & (t < 0.50), 2] = -0.7
+    return SimpleNamespace(problem=PROBLEM.with_(umax=1.0), structure=Structure(arcs, tf),
+                           trajectory=SimpleNamespace(t=t, u=u))
+
+
+def test_a_boundary_control_beyond_its_bound_from_the_entry_on_is_read_as_a_held_arc():
+    """Held from the entry to the junction of u2 where the excess ends, u2 holding over it (its
+    bang arc across the entry replaced, the one before it extended), the release switched."""
+    from r3lib.indirect.held import with_held_entry
+
+    s = with_held_entry(_overshooting_trial(1.15))
+    held = next(a for a in s.arcs if a.kind == "held")
+    assert (held.joint, held.start, held.end, held.side, held.control_side, held.switched) == \
+        (3, 0.40, 0.41, 1, 1, (False, True))
+    assert [(a.kind, a.start, a.end) for a in s.joint_arcs(2)] == \
+        [("control-bound", 0, 0.40), ("holding", 0.40, 0.41), ("control-bound", 0.41, 1.0)]
+    assert [a.kind for a in s.joint_arcs(3)] == ["control-bound", "held", "velocity-bound", "control-bound"]
+
+
+def test_no_held_arc_where_the_boundary_control_keeps_its_bound_or_the_entry_comes_from_the_other_side():
+    from r3lib.indirect.held import with_held_entry
+
+    assert with_held_entry(_overshooting_trial(0.9)) is None
+    assert with_held_entry(_overshooting_trial(-1.15)) is None  # u3 enters from +u_max: not held at -u_max

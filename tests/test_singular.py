@@ -351,3 +351,31 @@ def test_a_singular_bvp_that_does_not_converge_reports_the_test_at_its_guess(mon
     with pytest.raises(ConvergenceError, match=r"damped Newton failed, and no singular arc of u1 from t = 0.1 s") as err:
         solution.shoot(PAPER, structure, z, nodes=12)
     assert err.value.diagnostics["z"] is z
+
+
+def _sliver_structure(tf: float = 0.5) -> Structure:
+    """u2 bang- with a 'singular' arc [0.2, 0.3] inside it; one arc each of u1 and u3."""
+    return Structure((Arc("control-bound", 1, 0, tf, 1), Arc("control-bound", 2, 0, 0.2, -1),
+                      Arc("singular", 2, 0.2, 0.3, 0), Arc("control-bound", 2, 0.3, tf, -1),
+                      Arc("control-bound", 3, 0, tf, 1)), tf)
+
+
+@pytest.mark.parametrize("ratios, kelleys, fits", [((5.0, -3.0), (1.0, 1.0), False),  # beyond 2 u_max
+                                                   ((0.5, 0.5), (-1.0, -1.0), False),  # Kelley fails
+                                                   ((5.0, 0.5), (1.0, 1.0), True)])  # fits at one point
+def test_a_singular_arc_that_fits_at_no_grid_point_is_read_as_a_bang_arc(monkeypatch, ratios, kelleys, fits):
+    """Replaced by a bang arc on the side of the collocation's mean control inside its bounds
+    (u2 = -2 V) and merged with its neighbours, or on the other side between them; left alone
+    (None) where the singular control fits at one point."""
+    from r3lib.indirect import singular_estimates as se
+
+    sol = synthetic_collocation(11)  # grid points 0.05 apart: 0.2, 0.25, 0.3 on the arc
+    t = np.array([0.1, 0.2, 0.25, 0.4])
+    monkeypatch.setattr(se, "singular_estimates", lambda s, j: (t, np.r_[0.1, ratios, 0.1], np.r_[1.0, kelleys, 1.0]))
+    sol.u[5, 1] = PAPER.umax  # saturated points do not count: the mean inside the bounds is -2 V
+    changed, other = (se.bang_for_unfit_singular(sol, _sliver_structure(), opposite) for opposite in (False, True))
+    if fits:
+        assert changed is None and other is None
+    else:
+        assert [(a.kind, a.start, a.end, a.side) for a in changed.joint_arcs(2)] == [("control-bound", 0, 0.5, -1)]
+        assert [(a.kind, a.side) for a in other.joint_arcs(2)] == [("control-bound", s) for s in (-1, 1, -1)]

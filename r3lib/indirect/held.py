@@ -40,7 +40,7 @@ does not lie on the side of its bang arc next to it, half way to its bound or mo
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -48,7 +48,7 @@ from ..errors import StructureError
 from ..problem import Problem
 from . import conditions as cond
 from .grid_runs import Tolerances, constrained_runs, true_runs
-from .structure import Event, Structure
+from .structure import Arc, Event, Structure
 
 HELD_POINTS = 3
 """Fewest consecutive grid points of a velocity-bound run with the joint's control saturated that
@@ -206,3 +206,67 @@ def held_junction(problem: Problem, event: Event, law_before: tuple, law_after: 
 def _held_index(law) -> int:
     """The joint (0-based) on a held velocity bound under ``law``."""
     return next(i for i, e in enumerate(law) if cond.law_kind(e) == "held")
+
+
+HOLD_MATCH = 1e-3
+"""How close (a share of tf) a junction of another joint must lie to the end of the excess for
+:func:`with_held_entry` to take that joint for the holder."""
+
+
+def with_held_entry(trial) -> Structure | None:
+    """The structure of a rejected shooting solution ``trial`` (minimum time) with a held arc where
+    the boundary control u_i of a velocity-bound arc of joint i lies beyond u_max from its entry on,
+    up to a junction of another joint k: joint i held on [entry, that junction] with u_i on the bound
+    it exceeds (its bang arc before the entry on the same side), k holding it, the release switched
+    (the linear program's optimum jumps to the other vertex: k's control to its bang arc after the
+    junction, u_i to its boundary control); k's arc that ends at the junction, where it began before
+    the entry, is replaced (its neighbour before it extended to the entry), else cut at the entry.
+    None where no velocity-bound arc starts so.
+
+    On maneuver 18 of ``benchmarks/maneuvers.py`` the BVP with a 4 ms bang arc of u2 across the
+    entry of qd3 (read from the regularized collocation, :func:`r3lib.hybrid.solve`) converged with u3
+    15 % beyond u_max over the 0.25 ms from that entry to u2's switch; held so, it is certified."""
+    problem, traj, structure = trial.problem, trial.trajectory, trial.structure
+    if problem.objective != "time" or problem.qd_max is None:
+        return None
+    for arc in (a for a in structure.arcs if a.kind == "velocity-bound"):
+        inside = np.nonzero((traj.t > arc.start) & (traj.t < arc.end))[0]
+        excess = np.abs(traj.u[inside, arc.joint - 1]) > problem.umax
+        if len(inside) == 0 or not excess[0]:
+            continue
+        t_end = traj.t[inside[np.argmin(excess)]] if not excess.all() else arc.end
+        held = _held_entry_arcs(structure, arc, t_end, int(np.sign(traj.u[inside[0], arc.joint - 1])))
+        if held is not None:
+            return held
+    return None
+
+
+def _held_entry_arcs(structure: Structure, arc: Arc, t_end: float, control_side: int) -> Structure | None:
+    """:func:`with_held_entry`'s structure for the velocity-bound ``arc`` whose boundary control
+    exceeds its bound on ``control_side`` until ``t_end``, or None."""
+    i, e = arc.joint, arc.start
+    before = [a for a in structure.joint_arcs(i) if a.end == e]
+    if not before or before[0].kind != "control-bound" or before[0].side != control_side:
+        return None
+    ends = [(abs(a.end - t_end), a) for j in (1, 2, 3) if j != i for a in structure.joint_arcs(j)[:-1]
+            if e < a.end < arc.end]
+    if not ends or min(ends, key=lambda p: p[0])[0] > HOLD_MATCH * structure.tf:
+        return None
+    last = min(ends, key=lambda p: p[0])[1]
+    k, b = last.joint, last.end
+    mine = structure.joint_arcs(k)
+    if last.start < e:  # the BVP's bang arc in place of the holding control: its neighbour goes on to the entry
+        n = mine.index(last)
+        if n == 0:
+            return None
+        kept = [a for a in mine if a.end <= last.start and a is not mine[n - 1]] + [replace(mine[n - 1], end=e)]
+    else:
+        kept = [a for a in mine if a.end <= e] + [replace(a, end=e) for a in mine if a.start < e < a.end]
+    kept += [a for a in mine if a.start >= b]
+    arcs = [a for a in structure.arcs if a.joint not in (i, k)] + kept + [Arc("holding", k, e, b, 0)] + \
+        [a for a in structure.joint_arcs(i) if a is not arc] + \
+        [Arc("held", i, e, b, arc.side, control_side, (False, True)), replace(arc, start=b)]
+    try:
+        return Structure(tuple(arcs), structure.tf, structure.objective, touches=structure.touches)
+    except (StructureError, ValueError):
+        return None

@@ -10,6 +10,8 @@ beyond u_max, or the condition fails, the interior control is not a singular arc
 """
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 
 from ..problem import Problem
@@ -17,6 +19,7 @@ from . import conditions as cond
 from .bvp import Layout
 from .grid_runs import true_runs
 from .guess import bdd_from_direct, eta_from_bound_multipliers
+from .structure import Arc, Structure
 
 SINGULAR_REACH = 2.0
 """A singular control beyond this multiple of u_max at a shooting node of the guess is far outside
@@ -139,3 +142,48 @@ def singular_estimates(sol, joint: int, tol: float = ON_BOUND) -> tuple[np.ndarr
         rows.append((sol.t[k], *singular_check(sol.problem, law, y, joint)))
     t, ratio, kelley = (np.array(c) for c in zip(*rows)) if rows else (np.array([]),) * 3
     return t, ratio, kelley
+
+
+UNSATURATED = 1e-3
+"""A control this far (relative) inside its bound counts as inside it (the reader's ``Tolerances.control``)."""
+
+
+def bang_for_unfit_singular(sol, structure: Structure, opposite: bool = False) -> Structure | None:
+    """``structure`` (read from the collocation ``sol``) with each singular arc on which the singular
+    control fits at none of sol's grid points (:func:`singular_estimates`: beyond
+    :data:`SINGULAR_REACH` u_max or against the Legendre-Clebsch condition at every one) read as a
+    bang arc instead, on the side of the mean of sol's controls inside their bounds there (with
+    ``opposite``, the other side) and merged into like neighbours; None where every singular arc
+    fits somewhere (or none has grid points to test).
+
+    Reading a regularized collocation, two grid points of a control inside its bounds at another
+    joint's junction are read as a singular arc (maneuver 18 of ``benchmarks/maneuvers.py``: u2 at
+    the entry of qd3, where its singular control lies beyond 100 u_max): a short bang arc, not a
+    singular one."""
+    arcs, changed = list(structure.arcs), False
+    for arc in (a for a in structure.arcs if a.kind == "singular"):
+        t, ratio, kelley = singular_estimates(sol, arc.joint - 1)
+        on = (t >= arc.start) & (t <= arc.end)
+        if not on.any() or np.any((np.abs(ratio[on]) <= SINGULAR_REACH) & (kelley[on] >= 0)):
+            continue
+        u = sol.u[(sol.t >= arc.start) & (sol.t <= arc.end), arc.joint - 1]
+        inside = u[np.abs(u) < sol.problem.umax * (1 - UNSATURATED)]
+        side = 1 if np.mean(inside if len(inside) else u) > 0 else -1
+        arcs[arcs.index(arc)] = Arc("control-bound", arc.joint, arc.start, arc.end, -side if opposite else side)
+        changed = True
+    if not changed:
+        return None
+    return replace(structure, arcs=tuple(_merged(arcs)))
+
+
+def _merged(arcs: list[Arc]) -> list[Arc]:
+    """``arcs`` with consecutive bang arcs of one joint and one side joined."""
+    out: list[Arc] = []
+    for arc in sorted(arcs, key=lambda a: (a.joint, a.start)):
+        last = out[-1] if out else None
+        if last is not None and last.joint == arc.joint and last.kind == arc.kind == "control-bound" \
+                and last.side == arc.side:
+            out[-1] = replace(last, end=arc.end)
+        else:
+            out.append(arc)
+    return out
