@@ -27,7 +27,7 @@ from .indirect.cruise import singular_as_cruise
 from .indirect.hypotheses import CRUISE_NOISY_SWITCHING  # noqa: F401 (chapter 5 imports it from here)
 from .indirect.hypotheses import CRUISE_SWITCHING, FREE_BOUNDS_TOLERANCES, READER_TOLERANCES, SINGULAR_TOLERANCES
 from .indirect.regularization import bracket, regularized
-from .indirect.singular_estimates import bang_for_unfit_singular
+from .indirect.singular_estimates import BANG_READINGS
 from .indirect.structure_update import arc_kinds, shoot_and_update
 from .problem import Problem
 
@@ -366,7 +366,7 @@ def _regularized_limit(problem: Problem, sols: list, nodes: int, options: Newton
     tf + epsilon int sum u^2 for the smallest epsilon of LIMIT_EPSILONS on LIMIT_GRID points (each
     control unique, so that a joint that hardly affects tf switches where its tiny switching function
     does instead of wandering inside its bounds), the singular hypotheses also with their unfit
-    singular arcs read as bang arcs of either side (:func:`bang_for_unfit_singular`).  Returns the certified result
+    singular arcs read as bang arcs (:data:`~r3lib.indirect.singular_estimates.BANG_READINGS`).  Returns the certified result
     (or None) and that collocation, relabelled as the minimum time's."""
     chain = regularized_chain(problem, LIMIT_GRID, sols[-1])
     if not chain:
@@ -375,7 +375,7 @@ def _regularized_limit(problem: Problem, sols: list, nodes: int, options: Newton
     limit = replace(chain[-1], problem=problem, objective=float(chain[-1].tf))
     first, result = len(attempts), None
     for tol in READER_TOLERANCES + FREE_BOUNDS_TOLERANCES + SINGULAR_TOLERANCES:
-        for transform in (None, bang_for_unfit_singular, _opposite_bang) if tol.singular else (None,):
+        for transform in (None, *BANG_READINGS) if tol.singular else (None,):
             result, _, _ = _attempt(problem, sols + [limit], tol, nodes, options, attempts, tried, transform)
             if result is not None:
                 break
@@ -384,10 +384,6 @@ def _regularized_limit(problem: Problem, sols: list, nodes: int, options: Newton
     eps = chain[-1].problem.epsilon
     attempts[first:] = [f"collocation of tf + {eps:g} int sum u^2, {a}" for a in attempts[first:]]
     return result, limit
-
-
-def _opposite_bang(sol: CollocationSolution, structure: Structure) -> Structure | None:
-    return bang_for_unfit_singular(sol, structure, opposite=True)
 
 
 def solve(problem: Problem, grids=PAPER_GRIDS, rounds: int = REFINEMENT_ROUNDS, nodes: int = 15,

@@ -178,3 +178,35 @@ def test_a_chain_step_that_stops_short_from_its_warm_start_is_solved_from_the_re
     monkeypatch.setattr(sr, "solve_collocation", infeasible)
     with pytest.raises(InfeasibleProblemError):
         sr._chain_step(reg, 21, "previous")
+
+
+def test_solve_reads_every_hypothesis_last_from_the_regularized_collocation_as_the_minimum_time(monkeypatch):
+    """_regularized_limit: the chain's last collocation, relabelled as the minimum time (its tf the
+    objective), goes through every reader; the singular ones also through the bang readings; each
+    attempt says where it was read.  Without a chain it says so and returns nothing."""
+    from r3lib import hybrid
+    from r3lib.indirect.hypotheses import FREE_BOUNDS_TOLERANCES, READER_TOLERANCES, SINGULAR_TOLERANCES
+    from r3lib.indirect.singular_estimates import BANG_READINGS
+
+    reg = solve_collocation(rg.regularized(PAPER, 1e-3), 13)
+    calls = []
+
+    def attempt(problem, sols, tol, nodes, options, attempts, tried, transform=None):
+        calls.append((sols[-1].problem, sols[-1].objective, tol, transform))
+        attempts.append("13 points: refused")
+        return None, [], []
+
+    monkeypatch.setattr(hybrid, "regularized_chain", lambda problem, grid, guess: [reg])
+    monkeypatch.setattr(hybrid, "_attempt", attempt)
+    attempts = []
+    result, limit = hybrid._regularized_limit(PAPER, [reg], 15, hybrid.NewtonOptions(), attempts, [])
+    assert result is None and limit.problem == PAPER and limit.objective == reg.tf
+    assert all(c[0] == PAPER and c[1] == reg.tf for c in calls)
+    readers = READER_TOLERANCES + FREE_BOUNDS_TOLERANCES
+    assert len(calls) == len(readers) + len(SINGULAR_TOLERANCES) * (1 + len(BANG_READINGS))
+    assert [c[3] for c in calls if c[2] is SINGULAR_TOLERANCES[0]] == [None, *BANG_READINGS]
+    assert set(attempts) == {"collocation of tf + 0.001 int sum u^2, 13 points: refused"}
+    monkeypatch.setattr(hybrid, "regularized_chain", lambda problem, grid, guess: [])
+    attempts = []
+    assert hybrid._regularized_limit(PAPER, [reg], 15, hybrid.NewtonOptions(), attempts, []) == (None, None)
+    assert attempts == ["collocation of tf + 0.001 int sum u^2 on 321 points failed"]

@@ -364,15 +364,16 @@ def _sliver_structure(tf: float = 0.5) -> Structure:
                                                    ((0.5, 0.5), (-1.0, -1.0), False),  # Kelley fails
                                                    ((5.0, 0.5), (1.0, 1.0), True)])  # fits at one point
 def test_a_singular_arc_that_fits_at_no_grid_point_is_read_as_a_bang_arc(monkeypatch, ratios, kelleys, fits):
-    """Replaced by a bang arc on the side of the collocation's mean control inside its bounds
-    (u2 = -2 V) and merged with its neighbours, or on the other side between them; left alone
-    (None) where the singular control fits at one point."""
+    """Replaced by a bang arc on the side -sign W2 of the collocation's mean switching function
+    there and merged with its neighbours, or on the other side between them; left alone (None)
+    where the singular control fits at one point."""
     from r3lib.indirect import singular_estimates as se
 
     sol = synthetic_collocation(11)  # grid points 0.05 apart: 0.2, 0.25, 0.3 on the arc
     t = np.array([0.1, 0.2, 0.25, 0.4])
     monkeypatch.setattr(se, "singular_estimates", lambda s, j: (t, np.r_[0.1, ratios, 0.1], np.r_[1.0, kelleys, 1.0]))
-    sol.u[5, 1] = PAPER.umax  # saturated points do not count: the mean inside the bounds is -2 V
+    sol.switching_functions()[4:7, 1] = [-1e-3, 2e-3, 1e-3]  # their mean is positive: u2 = -u_max
+    sol.u[4:7, 1] = 2.0  # the side follows W, not the collocation's control
     changed, other = (se.bang_for_unfit_singular(sol, _sliver_structure(), opposite) for opposite in (False, True))
     if fits:
         assert changed is None and other is None

@@ -11,6 +11,7 @@ beyond u_max, or the condition fails, the interior control is not a singular arc
 from __future__ import annotations
 
 from dataclasses import replace
+from functools import partial
 
 import numpy as np
 
@@ -144,31 +145,28 @@ def singular_estimates(sol, joint: int, tol: float = ON_BOUND) -> tuple[np.ndarr
     return t, ratio, kelley
 
 
-UNSATURATED = 1e-3
-"""A control this far (relative) inside its bound counts as inside it (the reader's ``Tolerances.control``)."""
-
-
-def bang_for_unfit_singular(sol, structure: Structure, opposite: bool = False) -> Structure | None:
+def bang_for_unfit_singular(sol, structure: Structure, opposite: bool = False,
+                            fitting_too: bool = False) -> Structure | None:
     """``structure`` (read from the collocation ``sol``) with each singular arc on which the singular
     control fits at none of sol's grid points (:func:`singular_estimates`: beyond
-    :data:`SINGULAR_REACH` u_max or against the Legendre-Clebsch condition at every one) read as a
-    bang arc instead, on the side of the mean of sol's controls inside their bounds there (with
-    ``opposite``, the other side) and merged into like neighbours; None where every singular arc
-    fits somewhere (or none has grid points to test).
+    :data:`SINGULAR_REACH` u_max or against the Legendre-Clebsch condition at every one tested, or
+    none tested) read as a bang arc instead, u_j = -u_max sign W_j with the mean of sol's switching
+    function estimates there (with ``opposite``, every such arc on the other side), merged into
+    like neighbours; with ``fitting_too`` every singular arc so (the bang-bang reading of the
+    estimates' signs).  None where nothing changes.
 
-    Reading a regularized collocation, two grid points of a control inside its bounds at another
-    joint's junction are read as a singular arc (maneuver 18 of ``benchmarks/maneuvers.py``: u2 at
-    the entry of qd3, where its singular control lies beyond 100 u_max): a short bang arc, not a
-    singular one."""
-    arcs, changed = list(structure.arcs), False
+    Reading a regularized collocation, controls inside their bounds at a few grid points are read as
+    a singular arc where the switching function is still of the order of 2 epsilon u_max (maneuver 34
+    of ``benchmarks/maneuvers.py``: 0.15 s of u2 between -0.5 and -1 u_max with W2 of 1e-6 at
+    epsilon = 1e-7), or at another joint's junction (maneuver 18: u2 at the entry of qd3, its
+    singular control beyond 100 u_max there; the bang arc on the other side is the one certified)."""
+    arcs, changed, w = list(structure.arcs), False, sol.switching_functions()
     for arc in (a for a in structure.arcs if a.kind == "singular"):
         t, ratio, kelley = singular_estimates(sol, arc.joint - 1)
         on = (t >= arc.start) & (t <= arc.end)
-        if not on.any() or np.any((np.abs(ratio[on]) <= SINGULAR_REACH) & (kelley[on] >= 0)):
+        if not fitting_too and np.any((np.abs(ratio[on]) <= SINGULAR_REACH) & (kelley[on] >= 0)):
             continue
-        u = sol.u[(sol.t >= arc.start) & (sol.t <= arc.end), arc.joint - 1]
-        inside = u[np.abs(u) < sol.problem.umax * (1 - UNSATURATED)]
-        side = 1 if np.mean(inside if len(inside) else u) > 0 else -1
+        side = -1 if np.mean(w[(sol.t >= arc.start) & (sol.t <= arc.end), arc.joint - 1]) > 0 else 1
         arcs[arcs.index(arc)] = Arc("control-bound", arc.joint, arc.start, arc.end, -side if opposite else side)
         changed = True
     if not changed:
@@ -187,3 +185,10 @@ def _merged(arcs: list[Arc]) -> list[Arc]:
         else:
             out.append(arc)
     return out
+
+
+BANG_READINGS = (bang_for_unfit_singular, partial(bang_for_unfit_singular, opposite=True),
+                 partial(bang_for_unfit_singular, fitting_too=True))
+"""The readings of a structure's singular arcs as bang arcs that :func:`r3lib.hybrid.solve` tries
+after the singular arcs themselves, on the regularized collocation: the unfit ones by the sign of
+W, on the other side, and every one by the sign of W."""
