@@ -359,31 +359,34 @@ LIMIT_GRID = 321
 """Grid points of the regularized collocations from which :func:`solve` reads a minimum-time
 structure last (:func:`_regularized_limit`)."""
 
+LIMIT_READ = (1e-7, 1e-9)
+"""The epsilons of the chain (:data:`~r3lib.collocation.dircol.LIMIT_EPSILONS`) read, in turn: of the
+benchmark's maneuvers 9 is certified only from 1e-7, 34 only from 1e-9 (where its u2 saturates)."""
+
 
 def _regularized_limit(problem: Problem, sols: list, nodes: int, options: NewtonOptions, attempts: list,
                        tried: list) -> tuple[HybridResult | None, CollocationSolution | None]:
-    """The structure hypotheses of a minimum time once more, read from the collocation of
-    tf + epsilon int sum u^2 for the smallest epsilon of LIMIT_EPSILONS on LIMIT_GRID points (each
-    control unique, so that a joint that hardly affects tf switches where its tiny switching function
-    does instead of wandering inside its bounds), the singular hypotheses also with their unfit
-    singular arcs read as bang arcs (:data:`~r3lib.indirect.singular_estimates.BANG_READINGS`).  Returns the certified result
-    (or None) and that collocation, relabelled as the minimum time's."""
-    chain = regularized_chain(problem, LIMIT_GRID, sols[-1])
+    """The structure hypotheses of a minimum time once more, read from the collocations of
+    tf + epsilon int sum u^2 for the epsilons of LIMIT_READ on LIMIT_GRID points (each control
+    unique, so that a joint that hardly affects tf switches where its tiny switching function does
+    instead of wandering inside its bounds), the singular hypotheses also with their singular arcs
+    read as bang arcs (:data:`~r3lib.indirect.singular_estimates.BANG_READINGS`).  Returns the
+    certified result (or None) and the last collocation read, relabelled as the minimum time's."""
+    chain = [c for c in regularized_chain(problem, LIMIT_GRID, sols[-1]) if c.problem.epsilon in LIMIT_READ]
     if not chain:
-        attempts.append(f"collocation of tf + {LIMIT_EPSILONS[0]:g} int sum u^2 on {LIMIT_GRID} points failed")
+        attempts.append(f"collocation of tf + epsilon int sum u^2 on {LIMIT_GRID} points failed for {LIMIT_READ}")
         return None, None
-    limit = replace(chain[-1], problem=problem, objective=float(chain[-1].tf))
-    first, result = len(attempts), None
-    for tol in READER_TOLERANCES + FREE_BOUNDS_TOLERANCES + SINGULAR_TOLERANCES:
-        for transform in (None, *BANG_READINGS) if tol.singular else (None,):
+    for reg in chain:
+        limit, first = replace(reg, problem=problem, objective=float(reg.tf)), len(attempts)
+        for tol, transform in ((t, f) for t in READER_TOLERANCES + FREE_BOUNDS_TOLERANCES + SINGULAR_TOLERANCES
+                               for f in ((None, *BANG_READINGS) if t.singular else (None,))):
             result, _, _ = _attempt(problem, sols + [limit], tol, nodes, options, attempts, tried, transform)
             if result is not None:
                 break
+        attempts[first:] = [f"collocation of tf + {reg.problem.epsilon:g} int sum u^2, {a}" for a in attempts[first:]]
         if result is not None:
-            break
-    eps = chain[-1].problem.epsilon
-    attempts[first:] = [f"collocation of tf + {eps:g} int sum u^2, {a}" for a in attempts[first:]]
-    return result, limit
+            return result, limit
+    return None, limit
 
 
 def solve(problem: Problem, grids=PAPER_GRIDS, rounds: int = REFINEMENT_ROUNDS, nodes: int = 15,

@@ -198,6 +198,7 @@ def test_solve_reads_every_hypothesis_last_from_the_regularized_collocation_as_t
 
     monkeypatch.setattr(hybrid, "regularized_chain", lambda problem, grid, guess: [reg])
     monkeypatch.setattr(hybrid, "_attempt", attempt)
+    monkeypatch.setattr(hybrid, "LIMIT_READ", (1e-3,))
     attempts = []
     result, limit = hybrid._regularized_limit(PAPER, [reg], 15, hybrid.NewtonOptions(), attempts, [])
     assert result is None and limit.problem == PAPER and limit.objective == reg.tf
@@ -209,4 +210,4 @@ def test_solve_reads_every_hypothesis_last_from_the_regularized_collocation_as_t
     monkeypatch.setattr(hybrid, "regularized_chain", lambda problem, grid, guess: [])
     attempts = []
     assert hybrid._regularized_limit(PAPER, [reg], 15, hybrid.NewtonOptions(), attempts, []) == (None, None)
-    assert attempts == ["collocation of tf + 0.001 int sum u^2 on 321 points failed"]
+    assert attempts == ["collocation of tf + epsilon int sum u^2 on 321 points failed for (0.001,)"]

@@ -327,7 +327,7 @@ def refine(problem: Problem, grids=PAPER_GRIDS, **kw) -> list[CollocationSolutio
 
 
 
-LIMIT_EPSILONS = (1e-3, 1e-5, 1e-7)
+LIMIT_EPSILONS = (1e-3, 1e-5, 1e-7, 1e-9)
 """The weights of :func:`regularized_chain` in :func:`r3lib.hybrid.solve`, decreasing."""
 
 
