@@ -136,11 +136,15 @@ def test_regularized_controls_figure_has_a_line_per_epsilon():
         assert sorted(line.get_gid() for line in ax.lines) == ["epsilon=0.001", "epsilon=0.01", "minimum time"]
 
 
-def test_uncertified_minimum_time_comes_with_the_certified_regularized_motion():
-    """A maneuver of the random set whose minimum time is not certified (maneuver 18 of
-    ``benchmarks/maneuvers.py``, seed 1: Newton fails on its singular hypotheses): the outcome
-    carries the regularized problem's certified motion, whose bracket holds the collocation's
-    minimum time, in the JSON and the summary line."""
+def test_uncertified_minimum_time_comes_with_the_certified_regularized_motion(monkeypatch):
+    """A maneuver of the random set whose minimum time is not certified from its minimum-time
+    collocations (maneuver 18 of ``benchmarks/maneuvers.py``, seed 1: Newton fails on its singular
+    hypotheses; the last stage, which certifies it from the regularized collocation, left out):
+    the outcome carries the regularized problem's certified motion, whose bracket holds the
+    collocation's minimum time, in the JSON and the summary line."""
+    from r3lib import hybrid
+
+    monkeypatch.setattr(hybrid, "_regularized_limit", lambda *args: (None, None))
     outcome = solve(Problem((-1.623, -0.835, -0.866), (-0.773, -0.526, 0.307), load=14.58))
     assert not outcome.certified and outcome.regularized.certified
     out = outcome.as_dict()["regularized"]
