@@ -253,3 +253,36 @@ def test_no_held_arc_where_the_boundary_control_keeps_its_bound_or_the_entry_com
 
     assert with_held_entry(_overshooting_trial(0.9)) is None
     assert with_held_entry(_overshooting_trial(-1.15)) is None  # u3 enters from +u_max: not held at -u_max
+
+
+def _inner_overshoot_trial() -> SimpleNamespace:
+    """qd3 on its lower bound over [0.30, 0.50]; u2 switches from -u_max to +u_max at 0.40, and u3's
+    boundary control lies beyond +u_max from there to 0.42, within its bounds after."""
+    tf = 1.0
+    arcs = (Arc("control-bound", 1, 0, tf, 1),
+            Arc("control-bound", 2, 0, 0.40, -1), Arc("control-bound", 2, 0.40, 0.60, 1),
+            Arc("control-bound", 2, 0.60, tf, -1),
+            Arc("control-bound", 3, 0, 0.30, -1), Arc("velocity-bound", 3, 0.30, 0.50, -1),
+            Arc("control-bound", 3, 0.50, tf, 1))
+    t = np.linspace(0, tf, 1001)
+    u = np.ones((len(t), 3))
+    u[(t > 0.30) & (t < 0.50), 2] = 0.5
+    u[(t >= 0.40) & (t < 0.42), 2] = 1.03
+    return SimpleNamespace(problem=PROBLEM.with_(umax=1.0), structure=Structure(arcs, tf),
+                           trajectory=SimpleNamespace(t=t, u=u))
+
+
+def test_a_boundary_control_pushed_beyond_its_bound_by_a_switch_inside_the_arc_is_held_from_that_switch():
+    """Held from u2's switch (the hold switched) to where the excess ends (u2 reaching its bound:
+    the release not switched), the velocity-bound arc on both sides, u2 holding in between."""
+    from r3lib.indirect.held import with_held_entry
+
+    s = with_held_entry(_inner_overshoot_trial())
+    assert [(a.kind, a.start, a.end) for a in s.joint_arcs(3)] == \
+        [("control-bound", 0, 0.30), ("velocity-bound", 0.30, 0.40), ("held", 0.40, 0.42),
+         ("velocity-bound", 0.42, 0.50), ("control-bound", 0.50, 1.0)]
+    held = next(a for a in s.arcs if a.kind == "held")
+    assert (held.side, held.control_side, held.switched) == (-1, 1, (True, False))
+    assert [(a.kind, a.start, a.end) for a in s.joint_arcs(2)] == \
+        [("control-bound", 0, 0.40), ("holding", 0.40, 0.42), ("control-bound", 0.42, 0.60),
+         ("control-bound", 0.60, 1.0)]

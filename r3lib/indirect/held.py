@@ -215,57 +215,79 @@ HOLD_MATCH = 1e-3
 
 def with_held_entry(trial) -> Structure | None:
     """The structure of a rejected shooting solution ``trial`` (minimum time) with a held arc where
-    the boundary control u_i of a velocity-bound arc of joint i lies beyond u_max from its entry on,
-    up to a junction of another joint k: joint i held on [entry, that junction] with u_i on the bound
-    it exceeds (its bang arc before the entry on the same side), k holding it, the release switched
-    (the linear program's optimum jumps to the other vertex: k's control to its bang arc after the
-    junction, u_i to its boundary control); k's arc that ends at the junction, where it began before
-    the entry, is replaced (its neighbour before it extended to the entry), else cut at the entry.
-    None where no velocity-bound arc starts so.
+    the boundary control u_i of a velocity-bound arc of joint i lies beyond u_max: joint i held with
+    u_i on the bound it exceeds, another joint k holding it, over the excess, whose ends are the
+    hold and the release.
 
-    On maneuver 18 of ``benchmarks/maneuvers.py`` the BVP with a 4 ms bang arc of u2 across the
-    entry of qd3 (read from the regularized collocation, :func:`r3lib.hybrid.solve`) converged with u3
-    15 % beyond u_max over the 0.25 ms from that entry to u2's switch; held so, it is certified."""
+    * From the entry on (the bang arc before it on the same side), up to a junction of k: the
+      release switched (the linear program's optimum jumps to the other vertex: k's control to its
+      bang arc after the junction, u_i to its boundary control).  On maneuver 18 of
+      ``benchmarks/maneuvers.py`` the BVP with a 4 ms bang arc of u2 across the entry of qd3 (read
+      from the regularized collocation, :func:`r3lib.hybrid.solve`) converged with u3 15 % beyond
+      u_max over the 0.25 ms from that entry to u2's switch; held so, it is certified.
+    * From a junction of k inside the arc (k's control switches, and with it u_i's boundary control
+      jumps beyond u_max): the hold switched, the release where the excess ends (k's control reaches
+      its bound) or, at a junction of k there, switched.  Maneuver 47: u3 2.6 % beyond u_max for 15 ms
+      from u2's switch inside qd3's bound.
+
+    k's arc that ends at the release, where it began before the hold, is replaced (its neighbour
+    before it extended to the hold); k's arcs are cut at the hold and the release.  None where no
+    velocity-bound arc's boundary control exceeds its bound so."""
     problem, traj, structure = trial.problem, trial.trajectory, trial.structure
     if problem.objective != "time" or problem.qd_max is None:
         return None
     for arc in (a for a in structure.arcs if a.kind == "velocity-bound"):
         inside = np.nonzero((traj.t > arc.start) & (traj.t < arc.end))[0]
         excess = np.abs(traj.u[inside, arc.joint - 1]) > problem.umax
-        if len(inside) == 0 or not excess[0]:
-            continue
-        t_end = traj.t[inside[np.argmin(excess)]] if not excess.all() else arc.end
-        held = _held_entry_arcs(structure, arc, t_end, int(np.sign(traj.u[inside[0], arc.joint - 1])))
-        if held is not None:
-            return held
+        for lo, hi in true_runs(excess):
+            t_end = arc.end if hi == len(inside) - 1 else float(traj.t[inside[hi + 1]])
+            held = _held_arcs(structure, arc, float(traj.t[inside[lo]]) if lo else arc.start, t_end,
+                              int(np.sign(traj.u[inside[lo], arc.joint - 1])))
+            if held is not None:
+                return held
     return None
 
 
-def _held_entry_arcs(structure: Structure, arc: Arc, t_end: float, control_side: int) -> Structure | None:
+def _junction_near(structure: Structure, joints, time: float, within: tuple[float, float]) -> Arc | None:
+    """The arc of ``joints`` whose end (a junction inside ``within``) lies nearest ``time``, if
+    within HOLD_MATCH tf of it; else None."""
+    ends = [a for j in joints for a in structure.joint_arcs(j)[:-1] if within[0] < a.end < within[1]]
+    best = min(ends, key=lambda a: abs(a.end - time), default=None)
+    return best if best is not None and abs(best.end - time) <= HOLD_MATCH * structure.tf else None
+
+
+def _held_arcs(structure: Structure, arc: Arc, t_start: float, t_end: float, control_side: int) -> Structure | None:
     """:func:`with_held_entry`'s structure for the velocity-bound ``arc`` whose boundary control
-    exceeds its bound on ``control_side`` until ``t_end``, or None."""
-    i, e = arc.joint, arc.start
-    before = [a for a in structure.joint_arcs(i) if a.end == e]
-    if not before or before[0].kind != "control-bound" or before[0].side != control_side:
-        return None
-    ends = [(abs(a.end - t_end), a) for j in (1, 2, 3) if j != i for a in structure.joint_arcs(j)[:-1]
-            if e < a.end < arc.end]
-    if not ends or min(ends, key=lambda p: p[0])[0] > HOLD_MATCH * structure.tf:
-        return None
-    last = min(ends, key=lambda p: p[0])[1]
-    k, b = last.joint, last.end
+    exceeds its bound on ``control_side`` over [t_start, t_end], or None."""
+    i, others = arc.joint, [j for j in (1, 2, 3) if j != arc.joint]
+    if t_start == arc.start:  # from the entry: the holder switches where the excess ends
+        before = [a for a in structure.joint_arcs(i) if a.end == arc.start]
+        last = _junction_near(structure, others, t_end, (arc.start, arc.end))
+        if not before or before[0].kind != "control-bound" or before[0].side != control_side or last is None:
+            return None
+        k, hold, release, switched = last.joint, arc.start, last.end, (False, True)
+    else:  # from a switch of the holder inside the arc
+        first = _junction_near(structure, others, t_start, (arc.start, arc.end))
+        if first is None:
+            return None
+        k, hold = first.joint, first.end
+        last = _junction_near(structure, [k], t_end, (hold, arc.end))
+        release, switched = (last.end, (True, True)) if last is not None else (t_end, (True, False))
     mine = structure.joint_arcs(k)
-    if last.start < e:  # the BVP's bang arc in place of the holding control: its neighbour goes on to the entry
-        n = mine.index(last)
+    ending = [a for a in mine if a.start < hold < a.end or a.end == release]
+    if ending and ending[0].end == release and ending[0].start < hold:  # a bang arc in place of the holding control
+        n = mine.index(ending[0])
         if n == 0:
             return None
-        kept = [a for a in mine if a.end <= last.start and a is not mine[n - 1]] + [replace(mine[n - 1], end=e)]
+        kept = [a for a in mine if a.end <= ending[0].start and a is not mine[n - 1]] + [replace(mine[n - 1], end=hold)]
     else:
-        kept = [a for a in mine if a.end <= e] + [replace(a, end=e) for a in mine if a.start < e < a.end]
-    kept += [a for a in mine if a.start >= b]
-    arcs = [a for a in structure.arcs if a.joint not in (i, k)] + kept + [Arc("holding", k, e, b, 0)] + \
-        [a for a in structure.joint_arcs(i) if a is not arc] + \
-        [Arc("held", i, e, b, arc.side, control_side, (False, True)), replace(arc, start=b)]
+        kept = [a for a in mine if a.end <= hold] + [replace(a, end=hold) for a in mine if a.start < hold < a.end]
+    kept += [a for a in mine if a.start >= release] + [replace(a, start=release) for a in mine
+                                                         if a.start < release < a.end]
+    parts = [replace(arc, end=hold)] if hold > arc.start else []
+    arcs = [a for a in structure.arcs if a.joint not in (i, k)] + kept + [Arc("holding", k, hold, release, 0)] + \
+        [a for a in structure.joint_arcs(i) if a is not arc] + parts + \
+        [Arc("held", i, hold, release, arc.side, control_side, switched), replace(arc, start=release)]
     try:
         return Structure(tuple(arcs), structure.tf, structure.objective, touches=structure.touches)
     except (StructureError, ValueError):
