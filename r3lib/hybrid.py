@@ -18,7 +18,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from .collocation import PAPER_GRIDS, CollocationSolution, InfeasibleProblemError, refine, solve_collocation
-from .collocation.dircol import LIMIT_EPSILONS, regularized_chain, solve_or_regularized
+from .collocation.dircol import regularized_chain, solve_or_regularized
 from .collocation.transcription import refined_grid
 from .errors import ConvergenceError, StructureError
 from .indirect import CrossCheck, NewtonOptions, ShootingSolution, Structure, Tolerances, read_structure, shoot
@@ -372,11 +372,8 @@ def _regularized_limit(problem: Problem, sols: list, nodes: int, options: Newton
     instead of wandering inside its bounds), the singular hypotheses also with their singular arcs
     read as bang arcs (:data:`~r3lib.indirect.singular_estimates.BANG_READINGS`).  Returns the
     certified result (or None) and the last collocation read, relabelled as the minimum time's."""
-    chain = [c for c in regularized_chain(problem, LIMIT_GRID, sols[-1]) if c.problem.epsilon in LIMIT_READ]
-    if not chain:
-        attempts.append(f"collocation of tf + epsilon int sum u^2 on {LIMIT_GRID} points failed for {LIMIT_READ}")
-        return None, None
-    for reg in chain:
+    limit = None
+    for reg in (c for c in regularized_chain(problem, LIMIT_GRID, sols[-1]) if c.problem.epsilon in LIMIT_READ):
         limit, first = replace(reg, problem=problem, objective=float(reg.tf)), len(attempts)
         for tol, transform in ((t, f) for t in READER_TOLERANCES + FREE_BOUNDS_TOLERANCES + SINGULAR_TOLERANCES
                                for f in ((None, *BANG_READINGS) if t.singular else (None,))):
@@ -386,6 +383,8 @@ def _regularized_limit(problem: Problem, sols: list, nodes: int, options: Newton
         attempts[first:] = [f"collocation of tf + {reg.problem.epsilon:g} int sum u^2, {a}" for a in attempts[first:]]
         if result is not None:
             return result, limit
+    if limit is None:
+        attempts.append(f"collocation of tf + epsilon int sum u^2 on {LIMIT_GRID} points failed for {LIMIT_READ}")
     return None, limit
 
 

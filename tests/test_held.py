@@ -237,9 +237,9 @@ def _overshooting_trial(u3_at_entry: float) -> SimpleNamespace:
 def test_a_boundary_control_beyond_its_bound_from_the_entry_on_is_read_as_a_held_arc():
     """Held from the entry to the junction of u2 where the excess ends, u2 holding over it (its
     bang arc across the entry replaced, the one before it extended), the release switched."""
-    from r3lib.indirect.held import with_held_entry
+    from r3lib.indirect.held import with_held_excess
 
-    s = with_held_entry(_overshooting_trial(1.15))
+    s = with_held_excess(_overshooting_trial(1.15))
     held = next(a for a in s.arcs if a.kind == "held")
     assert (held.joint, held.start, held.end, held.side, held.control_side, held.switched) == \
         (3, 0.40, 0.41, 1, 1, (False, True))
@@ -249,10 +249,10 @@ def test_a_boundary_control_beyond_its_bound_from_the_entry_on_is_read_as_a_held
 
 
 def test_no_held_arc_where_the_boundary_control_keeps_its_bound_or_the_entry_comes_from_the_other_side():
-    from r3lib.indirect.held import with_held_entry
+    from r3lib.indirect.held import with_held_excess
 
-    assert with_held_entry(_overshooting_trial(0.9)) is None
-    assert with_held_entry(_overshooting_trial(-1.15)) is None  # u3 enters from +u_max: not held at -u_max
+    assert with_held_excess(_overshooting_trial(0.9)) is None
+    assert with_held_excess(_overshooting_trial(-1.15)) is None  # u3 enters from +u_max: not held at -u_max
 
 
 def _inner_overshoot_trial() -> SimpleNamespace:
@@ -275,9 +275,9 @@ def _inner_overshoot_trial() -> SimpleNamespace:
 def test_a_boundary_control_pushed_beyond_its_bound_by_a_switch_inside_the_arc_is_held_from_that_switch():
     """Held from u2's switch (the hold switched) to where the excess ends (u2 reaching its bound:
     the release not switched), the velocity-bound arc on both sides, u2 holding in between."""
-    from r3lib.indirect.held import with_held_entry
+    from r3lib.indirect.held import with_held_excess
 
-    s = with_held_entry(_inner_overshoot_trial())
+    s = with_held_excess(_inner_overshoot_trial())
     assert [(a.kind, a.start, a.end) for a in s.joint_arcs(3)] == \
         [("control-bound", 0, 0.30), ("velocity-bound", 0.30, 0.40), ("held", 0.40, 0.42),
          ("velocity-bound", 0.42, 0.50), ("control-bound", 0.50, 1.0)]

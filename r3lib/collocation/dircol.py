@@ -12,7 +12,7 @@ from __future__ import annotations
 import functools
 from dataclasses import dataclass, field
 from functools import cached_property
-from typing import Callable, TypeVar
+from typing import Callable, Iterator, TypeVar
 
 import casadi as ca
 import numpy as np
@@ -325,24 +325,21 @@ def refine(problem: Problem, grids=PAPER_GRIDS, **kw) -> list[CollocationSolutio
     return out
 
 
-
-
 LIMIT_EPSILONS = (1e-3, 1e-5, 1e-7, 1e-9)
 """The weights of :func:`regularized_chain` in :func:`r3lib.hybrid.solve`, decreasing."""
 
 
 def regularized_chain(problem: Problem, grid: int | np.ndarray, guess: CollocationSolution,
-                      epsilons=LIMIT_EPSILONS) -> list[CollocationSolution]:
+                      epsilons=LIMIT_EPSILONS) -> Iterator[CollocationSolution]:
     """The collocations of the regularized minimum time tf + epsilon int sum u^2 of ``problem`` on
     ``grid`` for the decreasing ``epsilons``, the first warm-started from ``guess``, each next one
-    from the last; the chain stops where IPOPT fails.  The regularization makes every control
-    unique, and a small epsilon leaves tf within epsilon times the energy of the fastest motions
+    from the last, solved as they are taken (a caller that stops early solves no more); the chain
+    stops where IPOPT fails.  The regularization makes every control unique, and a small epsilon
+    leaves tf within epsilon times the energy of the fastest motions
     (:mod:`r3lib.indirect.regularization`)."""
-    out: list[CollocationSolution] = []
     for eps in epsilons:
         try:
-            out.append(solve_collocation(problem.with_(objective="regularized", epsilon=float(eps)), grid,
-                                         guess=out[-1] if out else guess))
+            guess = solve_collocation(problem.with_(objective="regularized", epsilon=float(eps)), grid, guess=guess)
         except ConvergenceError:
-            break
-    return out
+            return
+        yield guess

@@ -209,11 +209,11 @@ def _held_index(law) -> int:
 
 
 HOLD_MATCH = 1e-3
-"""How close (a share of tf) a junction of another joint must lie to the end of the excess for
-:func:`with_held_entry` to take that joint for the holder."""
+"""How close (a share of tf) a junction of another joint must lie to an end of the excess for
+:func:`with_held_excess` to take that joint for the holder."""
 
 
-def with_held_entry(trial) -> Structure | None:
+def with_held_excess(trial) -> Structure | None:
     """The structure of a rejected shooting solution ``trial`` (minimum time) with a held arc where
     the boundary control u_i of a velocity-bound arc of joint i lies beyond u_max: joint i held with
     u_i on the bound it exceeds, another joint k holding it, over the excess, whose ends are the
@@ -257,7 +257,7 @@ def _junction_near(structure: Structure, joints, time: float, within: tuple[floa
 
 
 def _held_arcs(structure: Structure, arc: Arc, t_start: float, t_end: float, control_side: int) -> Structure | None:
-    """:func:`with_held_entry`'s structure for the velocity-bound ``arc`` whose boundary control
+    """:func:`with_held_excess`'s structure for the velocity-bound ``arc`` whose boundary control
     exceeds its bound on ``control_side`` over [t_start, t_end], or None."""
     i, others = arc.joint, [j for j in (1, 2, 3) if j != arc.joint]
     if t_start == arc.start:  # from the entry: the holder switches where the excess ends
@@ -274,12 +274,12 @@ def _held_arcs(structure: Structure, arc: Arc, t_start: float, t_end: float, con
         last = _junction_near(structure, [k], t_end, (hold, arc.end))
         release, switched = (last.end, (True, True)) if last is not None else (t_end, (True, False))
     mine = structure.joint_arcs(k)
-    ending = [a for a in mine if a.start < hold < a.end or a.end == release]
-    if ending and ending[0].end == release and ending[0].start < hold:  # a bang arc in place of the holding control
-        n = mine.index(ending[0])
+    spanning = next((a for a in mine if a.start < hold and a.end == release), None)
+    if spanning is not None:  # a bang arc in place of the holding control
+        n = mine.index(spanning)
         if n == 0:
             return None
-        kept = [a for a in mine if a.end <= ending[0].start and a is not mine[n - 1]] + [replace(mine[n - 1], end=hold)]
+        kept = [a for a in mine if a.end <= spanning.start and a is not mine[n - 1]] + [replace(mine[n - 1], end=hold)]
     else:
         kept = [a for a in mine if a.end <= hold] + [replace(a, end=hold) for a in mine if a.start < hold < a.end]
     kept += [a for a in mine if a.start >= release] + [replace(a, start=release) for a in mine

@@ -160,12 +160,15 @@ def bang_for_unfit_singular(sol, structure: Structure, opposite: bool = False,
     of ``benchmarks/maneuvers.py``: 0.15 s of u2 between -0.5 and -1 u_max with W2 of 1e-6 at
     epsilon = 1e-7), or at another joint's junction (maneuver 18: u2 at the entry of qd3, its
     singular control beyond 100 u_max there; the bang arc on the other side is the one certified)."""
-    arcs, changed, w = list(structure.arcs), False, sol.switching_functions()
+    arcs, changed, w, estimates = list(structure.arcs), False, sol.switching_functions(), {}
     for arc in (a for a in structure.arcs if a.kind == "singular"):
-        t, ratio, kelley = singular_estimates(sol, arc.joint - 1)
-        on = (t >= arc.start) & (t <= arc.end)
-        if not fitting_too and np.any((np.abs(ratio[on]) <= SINGULAR_REACH) & (kelley[on] >= 0)):
-            continue
+        if not fitting_too:
+            if arc.joint not in estimates:
+                estimates[arc.joint] = singular_estimates(sol, arc.joint - 1)
+            t, ratio, kelley = estimates[arc.joint]
+            on = (t >= arc.start) & (t <= arc.end)
+            if np.any((np.abs(ratio[on]) <= SINGULAR_REACH) & (kelley[on] >= 0)):
+                continue
         side = -1 if np.mean(w[(sol.t >= arc.start) & (sol.t <= arc.end), arc.joint - 1]) > 0 else 1
         arcs[arcs.index(arc)] = Arc("control-bound", arc.joint, arc.start, arc.end, -side if opposite else side)
         changed = True

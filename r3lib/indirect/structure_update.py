@@ -22,7 +22,7 @@ from ..errors import ConvergenceError, EmptyArcError, StructureError
 from ..problem import Problem
 from .bvp import make_layout
 from .guess import cruise_guess
-from .held import with_held_entry
+from .held import with_held_excess
 from .newton import NewtonOptions
 from .reader import Tolerances, read_structure
 from .solution import ShootingSolution, last_iterate, shoot
@@ -145,7 +145,7 @@ def verified(problem: Problem, trial: ShootingSolution, nodes: int, options: New
             return trial
         why = ""
         try:
-            structure = with_touch(trial) or with_split_singular(trial) or with_held_entry(trial) or \
+            structure = with_touch(trial) or with_split_singular(trial) or with_held_excess(trial) or \
                 without_slivers(read_structure(trajectory_sample(trial), tol))
         except StructureError as err:
             structure, why = None, f"the structure cannot be read again from it: {err}"
